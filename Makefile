@@ -1,0 +1,44 @@
+# scararepro: `make help` lists the targets. CI calls these targets as they are.
+PY      ?= .venv/bin/python
+VENV    ?= .venv
+RUNS    ?= runs
+REPORTS ?= reports
+export MPLBACKEND := Agg
+
+.DEFAULT_GOAL := help
+.PHONY: help install test lint format typecheck reproduce bench studies clean
+
+help: ## Show this help
+	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*?## "}{printf "  %-12s %s\n", $$1, $$2}'
+
+$(VENV)/.installed: pyproject.toml
+	python3 -m venv $(VENV)
+	$(VENV)/bin/pip install -q --upgrade pip
+	$(VENV)/bin/pip install -q -e '.[dev,pdf,distributed,bench]'
+	@touch $@
+
+install: $(VENV)/.installed ## Create .venv and install the package with all extras
+
+test: install ## Run the test suite (unit, property, doctest); exit 5 (no tests) counts as a failure
+	$(PY) -m pytest tests scararepro --doctest-modules
+
+lint: install ## ruff lint + format check, mypy type check
+	$(VENV)/bin/ruff check scararepro tests benchmarks
+	$(VENV)/bin/ruff format --check scararepro tests benchmarks
+	$(VENV)/bin/mypy scararepro
+
+format: install ## Apply ruff format and autofixes
+	$(VENV)/bin/ruff format scararepro tests benchmarks
+	$(VENV)/bin/ruff check --fix scararepro tests benchmarks
+
+reproduce: install ## Run both paper experiments, then build the report (HTML + PDF)
+	$(VENV)/bin/scararepro run configs/paper/exp1-controllers.yaml --out $(RUNS)
+	$(VENV)/bin/scararepro run configs/paper/exp2-saturations.yaml --out $(RUNS)
+	$(VENV)/bin/scararepro report $(RUNS) --out $(REPORTS)
+
+bench: install ## Benchmarks: per-step time and throughput, as ratios to the fastest
+	$(PY) benchmarks/run.py
+
+clean: ## Remove results, reports and caches (not the venv)
+	rm -rf $(RUNS) $(REPORTS)/* .pytest_cache .mypy_cache .ruff_cache .hypothesis
+	find . -name __pycache__ -type d -prune -exec rm -rf {} +

@@ -1,0 +1,3 @@
+from scararepro.cli import main
+
+main()

@@ -1,0 +1,494 @@
+"""Typed schema of the experiment YAML; the one place YAML is read and validated.
+
+An experiment file has ``experiment`` (a name), optional ``description``, ``defaults``
+(a partial trial) and ``trials`` (a list of partial trials, each with a ``name``).
+Each trial is ``defaults`` deep-merged with the trial's own keys, then validated as a
+:class:`TrialConfig`. Errors are raised as :class:`ConfigError`, whose message is one
+line naming the file, the key path, the YAML line where known, and what was expected.
+
+Only ``yaml.SafeLoader`` is used; duplicate keys are refused.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+#: Largest number of controller samples one trial may hold (T/Ts). At ~40 float64
+#: columns per sample this is ~1.3 GB of series, the most we accept in memory.
+MAX_SAMPLES = 4_000_000
+
+NonNeg = Annotated[float, Field(ge=0.0)]
+Pos = Annotated[float, Field(gt=0.0)]
+PerJoint = float | tuple[float, float]
+
+
+class ConfigError(Exception):
+    """A config (or command-line override) that does not validate. ``str()`` is one line."""
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _pair(v: PerJoint) -> tuple[float, float]:
+    return (float(v), float(v)) if isinstance(v, int | float) else (float(v[0]), float(v[1]))
+
+
+# --------------------------------------------------------------------------- trajectory
+class SmoothStart(_Model):
+    """Blend the reference in from its centre over ``duration`` seconds (quintic ramp)."""
+
+    duration: Pos = 2.0
+
+
+class JointLissajous(_Model):
+    """``q_i = c_i + A_i sin(w_i t + phi_i)`` [rad, rad, rad/s, rad]."""
+
+    space: Literal["joint"] = "joint"
+    centre: tuple[float, float] = (0.0, 1.2)
+    amplitude: tuple[NonNeg, NonNeg] = (0.5, 0.4)
+    omega: tuple[float, float] = (0.6283185307179586, 1.2566370614359172)
+    phase: tuple[float, float] = (0.0, 0.0)
+    smooth_start: SmoothStart | None = None
+    initial_error: tuple[float, float] = (0.0, 0.0)
+    initial_velocity_error: tuple[float, float] = (0.0, 0.0)
+
+
+class CartesianLissajous(_Model):
+    """Tip path ``x = cx + Ax sin(wx t + px)``, ``y = cy + Ay sin(wy t + py)`` [m], via IK."""
+
+    space: Literal["cartesian"]
+    centre: tuple[float, float] = (0.5, 0.0)
+    amplitude: tuple[NonNeg, NonNeg] = (0.12, 0.08)
+    omega: tuple[float, float] = (0.6283185307179586, 1.2566370614359172)
+    phase: tuple[float, float] = (0.0, 0.0)
+    elbow: Literal["up", "down"] = "up"
+    link_lengths: tuple[Pos, Pos] = (0.445, 0.355)
+    smooth_start: SmoothStart | None = None
+    initial_error: tuple[float, float] = (0.0, 0.0)
+    initial_velocity_error: tuple[float, float] = (0.0, 0.0)
+
+
+Trajectory = Annotated[JointLissajous | CartesianLissajous, Field(discriminator="space")]
+
+
+# --------------------------------------------------------------------------- plant
+class PayloadChange(_Model):
+    time: NonNeg
+    mass: NonNeg
+
+
+class Payload(_Model):
+    """Point mass at the tip of link 2 [kg]; optionally a step change at ``change.time`` [s]."""
+
+    mass: NonNeg = 0.0
+    change: PayloadChange | None = None
+
+
+class Friction(_Model):
+    """Scale factors on eq. (4)'s viscous (diag of C) and Coulomb (f) coefficients."""
+
+    viscous_scale: NonNeg = 1.0
+    coulomb_scale: NonNeg = 1.0
+    #: Coulomb smoothing: ``f_c tanh(dq / width)`` [rad/s]; 0 means the discontinuous sign.
+    coulomb_width: NonNeg = 0.01
+
+
+class Noise(_Model):
+    """Gaussian measurement noise (std devs) [rad, rad/s]; seeded from ``timing.seed``."""
+
+    q_std: NonNeg = 0.0
+    dq_std: NonNeg = 0.0
+
+
+class Quantisation(_Model):
+    """Encoder resolution [rad]; 0 disables. Velocities are quantised with ``dq_step``."""
+
+    q_step: NonNeg = 0.0
+    dq_step: NonNeg = 0.0
+
+
+class PlantConfig(_Model):
+    """The "true" plant. Inertia and friction start from eq. (4) and are modified here."""
+
+    coriolis: Literal["consistent", "printed"] = "consistent"
+    link_lengths: tuple[Pos, Pos] = (0.445, 0.355)
+    payload: Payload = Payload()
+    inertia_scale: Pos = 1.0
+    friction: Friction = Friction()
+    noise: Noise = Noise()
+    quantisation: Quantisation = Quantisation()
+    #: Actuator limit on |u_i| (normalised command units); ``null`` = none.
+    u_max: Pos | None = None
+    #: Divergence bound on |dq_i| [rad/s].
+    dq_max: Pos = 100.0
+
+
+# --------------------------------------------------------------------------- controller
+class Gains(_Model):
+    """SMC gains of eq. (13) and adaptation gains of eqs. (29)-(30)."""
+
+    alpha: PerJoint = 2.0
+    b1: Pos = 20.0
+    b2: Pos = 5.0
+    xi: PerJoint = 0.5
+    b3: NonNeg = 50.0
+    b4: NonNeg = 0.5
+
+    @field_validator("alpha", "xi")
+    @classmethod
+    def _nonneg_pair(cls, v: PerJoint) -> PerJoint:
+        a = _pair(v)
+        if min(a) < 0:
+            raise ValueError("must be >= 0")
+        return v
+
+    @property
+    def alpha_pair(self) -> tuple[float, float]:
+        return _pair(self.alpha)
+
+    @property
+    def xi_pair(self) -> tuple[float, float]:
+        return _pair(self.xi)
+
+
+class GRNNConfig(_Model):
+    """Normalised-Gaussian GRNN of eq. (19).
+
+    Psi has ``prod(points)`` neurons on a grid over ``qbar = [q1, q2, dq1, dq2]``; chi has
+    ``prod(chi_points)`` neurons over ``q``. The grid spans the reference's range widened by
+    ``margin`` (fraction of the span); spreads are in units of the grid spacing.
+    """
+
+    points: tuple[int, int, int, int] = (3, 3, 2, 2)
+    chi_points: tuple[int, int] = (3, 3)
+    spread: Pos = 1.0
+    margin: NonNeg = 0.2
+    input_coupling: Literal["full", "diagonal"] = "full"
+
+    @field_validator("points", "chi_points")
+    @classmethod
+    def _positive(cls, v: tuple[int, ...]) -> tuple[int, ...]:
+        if min(v) < 1:
+            raise ValueError("each neuron count must be >= 1")
+        return v
+
+
+class MLPConfig(_Model):
+    """One-hidden-layer tanh MLP observer (output layer by eqs. (29)-(30), hidden by backprop)."""
+
+    hidden: Annotated[int, Field(ge=1)] = 20
+    hidden_gain: NonNeg = 0.5
+    init_scale: Pos = 1.0
+    seed: int = 0
+
+
+class ControllerConfig(_Model):
+    kind: Literal["smc", "grnn", "mlp"] = "grnn"
+    #: ``paper``: eq. (13) as printed (closed loop eq. 14); ``textbook``: also cancels alpha*de.
+    law_form: Literal["paper", "textbook"] = "paper"
+    gains: Gains = Gains()
+    #: Which Coriolis the controller's nominal model uses: eq. (4) as printed, or consistent.
+    model_coriolis: Literal["printed", "consistent"] = "printed"
+    #: Algebraic loop delta_hat(u) <-> u(delta_hat): exact 2x2 solve, or previous sample's u.
+    loop: Literal["solve", "previous"] = "solve"
+    #: Signal that drives eqs. (29)-(30): the law's own saturation, or always sin(atan).
+    adaptation_signal: Literal["saturation", "sin_atan"] = "saturation"
+    grnn: GRNNConfig = GRNNConfig()
+    mlp: MLPConfig = MLPConfig()
+
+
+class SaturationConfig(_Model):
+    kind: str = "sin_atan"
+
+    @field_validator("kind")
+    @classmethod
+    def _registered(cls, v: str) -> str:
+        from scararepro.saturation import SATURATIONS
+
+        if v not in SATURATIONS:
+            raise ValueError(f"unknown saturation {v!r}; expected one of {sorted(SATURATIONS)}")
+        return v
+
+
+class TimingConfig(_Model):
+    T: Pos = 50.0
+    Ts: Pos = 0.001
+    substeps: Annotated[int, Field(ge=1, le=1000)] = 1
+    seed: int = 0
+
+    @model_validator(mode="after")
+    def _fits(self) -> TimingConfig:
+        n = self.T / self.Ts
+        if n > MAX_SAMPLES:
+            raise ValueError(
+                f"T/Ts = {n:.3g} samples exceeds the in-memory limit of {MAX_SAMPLES:,}"
+            )
+        if n < 2:
+            raise ValueError("T/Ts must give at least 2 samples")
+        return self
+
+
+class MetricsConfig(_Model):
+    #: Units in which the errors are integrated (the paper does not say; see docs/model.md).
+    units: Literal["rad", "deg"] = "deg"
+    #: Moving-average window [s] that separates chattering from the control signal.
+    chatter_window: Pos = 0.02
+
+
+class TrialConfig(_Model):
+    name: str = Field(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f]+$")
+    source: Literal["sim"] = "sim"
+    notes: str = ""
+    trajectory: Trajectory = JointLissajous()
+    plant: PlantConfig = PlantConfig()
+    controller: ControllerConfig = ControllerConfig()
+    saturation: SaturationConfig = SaturationConfig()
+    timing: TimingConfig = TimingConfig()
+    metrics: MetricsConfig = MetricsConfig()
+
+    def config_hash(self) -> str:
+        """SHA-256 of the canonical JSON of the resolved trial config (first 16 hex)."""
+        blob = json.dumps(self.model_dump(mode="json"), sort_keys=True).encode()
+        return hashlib.sha256(blob).hexdigest()[:16]
+
+
+class Experiment(BaseModel):
+    model_config = ConfigDict(frozen=True)
+    name: str
+    description: str
+    source_path: str
+    trials: tuple[TrialConfig, ...]
+    raw: dict[str, Any]
+
+
+# --------------------------------------------------------------------------- YAML loading
+class _LineLoader(yaml.SafeLoader):
+    """SafeLoader that refuses duplicate keys and records the line of every key path."""
+
+
+def _construct_mapping(loader: _LineLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
+    seen: dict[Any, int] = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=True)  # type: ignore[no-untyped-call]
+        if key in seen:
+            raise ConfigError(
+                f"duplicate key {key!r} at line {key_node.start_mark.line + 1} "
+                f"(first at line {seen[key]})"
+            )
+        seen[key] = key_node.start_mark.line + 1
+    return loader.construct_mapping(node, deep=deep)
+
+
+_LineLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def _line_map(node: yaml.Node, prefix: tuple = (), out: dict | None = None) -> dict[tuple, int]:
+    out = {} if out is None else out
+    if isinstance(node, yaml.MappingNode):
+        for k, v in node.value:
+            path = (*prefix, k.value)
+            out[path] = k.start_mark.line + 1
+            _line_map(v, path, out)
+    elif isinstance(node, yaml.SequenceNode):
+        for i, v in enumerate(node.value):
+            path = (*prefix, i)
+            out[path] = v.start_mark.line + 1
+            _line_map(v, path, out)
+    return out
+
+
+def _fmt_path(path: tuple) -> str:
+    s = ""
+    for p in path:
+        s += f"[{p}]" if isinstance(p, int) else (f".{p}" if s else str(p))
+    return s
+
+
+def _deep_merge(base: Mapping, over: Mapping) -> dict:
+    out = copy.deepcopy(dict(base))
+    for k, v in over.items():
+        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
+            out[k] = _deep_merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def _set_path(d: dict, dotted: str, value: Any) -> None:
+    keys = dotted.split(".")
+    cur = d
+    for k in keys[:-1]:
+        nxt = cur.get(k)
+        if not isinstance(nxt, dict):
+            nxt = {}
+            cur[k] = nxt
+        cur = nxt
+    cur[keys[-1]] = value
+
+
+def parse_overrides(sets: list[str]) -> list[tuple[str, Any]]:
+    """Parse ``--set key.path=value`` strings; values are read as YAML scalars/lists."""
+    out = []
+    for s in sets:
+        if "=" not in s:
+            raise ConfigError(f"--set {s!r}: expected KEY.PATH=VALUE")
+        k, v = s.split("=", 1)
+        k = k.strip()
+        if not k or any(not p for p in k.split(".")):
+            raise ConfigError(f"--set {s!r}: empty key path")
+        try:
+            val = yaml.safe_load(v)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"--set {k}: value {v!r} is not valid YAML ({exc})") from None
+        out.append((k, val))
+    return out
+
+
+def _describe(err: dict) -> str:
+    msg = err.get("msg", "invalid")
+    if err.get("type") == "extra_forbidden":
+        return "unknown key"
+    if err.get("type") == "literal_error":
+        ctx = err.get("ctx", {})
+        return f"got {err.get('input')!r}; expected {ctx.get('expected', 'a listed value')}"
+    return f"{msg} (got {err.get('input')!r})"
+
+
+def _clean_loc(loc: tuple) -> tuple:
+    # pydantic adds union/discriminator tags such as 'joint' / 'cartesian' / 'tuple[...]'
+    tags = {"joint", "cartesian", "function-after[_nonneg_pair(), union[float,tuple[float,float]]]"}
+    return tuple(p for p in loc if p not in tags and not str(p).startswith(("tuple[", "float")))
+
+
+def validate_trial(
+    merged: dict,
+    *,
+    file: str,
+    lines: Mapping[tuple, int],
+    override_keys: Mapping[str, tuple],
+) -> TrialConfig:
+    """Validate a merged trial dict; map the first error back to a key path and line.
+
+    ``override_keys`` maps a top-level section name to the YAML path prefix where it was
+    written for this trial (the trial itself, ``defaults`` or ``--set``).
+    """
+    try:
+        return TrialConfig.model_validate(merged)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = _clean_loc(tuple(err["loc"]))
+        section = loc[0] if loc else ""
+        prefix = override_keys.get(str(section), ())
+        if prefix == ("--set",):
+            raise ConfigError(
+                f"{file}: --set {_fmt_path(loc)}: {_describe(err)}"
+            ) from None
+        path = (*prefix, *loc)
+        line = None
+        for n in range(len(path), 0, -1):
+            if path[:n] in lines:
+                line = lines[path[:n]]
+                break
+        where = f" (line {line})" if line else ""
+        raise ConfigError(f"{file}: {_fmt_path(path)}{where}: {_describe(err)}") from None
+
+
+def load_yaml(path: Path) -> tuple[Any, dict[tuple, int]]:
+    """Read a YAML file safely; return ``(data, {key_path: line})``. Raises ConfigError."""
+    path = Path(path)
+    if not path.exists():
+        raise ConfigError(f"{path}: file does not exist")
+    if not path.is_file():
+        raise ConfigError(f"{path}: not a regular file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot read as UTF-8 text ({exc})") from None
+    try:
+        node = yaml.compose(text, Loader=_LineLoader)  # type: ignore[arg-type]
+        data = yaml.load(text, Loader=_LineLoader)  # noqa: S506 - SafeLoader subclass
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ConfigError(f"{path}{where}: not valid YAML: {problem}") from None
+    lines = _line_map(node) if node is not None else {}
+    return data, lines
+
+
+_TOP_KEYS = {"experiment", "description", "defaults", "trials", "sweep"}
+
+
+def load_experiment(path: Path, overrides: list[str] | None = None) -> Experiment:
+    """Load and validate an experiment file; apply ``--set`` overrides to every trial."""
+    path = Path(path)
+    data, lines = load_yaml(path)
+    file = str(path)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{file}: expected a mapping with 'experiment' and 'trials' at top level")
+    for k in data:
+        if k not in _TOP_KEYS:
+            line = lines.get((k,))
+            raise ConfigError(
+                f"{file}: {k} (line {line}): unknown key; expected one of {sorted(_TOP_KEYS)}"
+            )
+    name = data.get("experiment")
+    if not isinstance(name, str) or not name or "/" in name:
+        raise ConfigError(
+            f"{file}: experiment (line {lines.get(('experiment',))}): expected a non-empty name"
+        )
+    defaults = data.get("defaults") or {}
+    if not isinstance(defaults, dict):
+        raise ConfigError(f"{file}: defaults (line {lines.get(('defaults',))}): expected a mapping")
+    trials_raw = data.get("trials")
+    if not isinstance(trials_raw, list) or not trials_raw:
+        raise ConfigError(
+            f"{file}: trials (line {lines.get(('trials',))}): expected a non-empty list"
+        )
+    sets = parse_overrides(overrides or [])
+    trials: list[TrialConfig] = []
+    names: set[str] = set()
+    for i, t in enumerate(trials_raw):
+        if not isinstance(t, dict):
+            raise ConfigError(
+                f"{file}: trials[{i}] (line {lines.get(('trials', i))}): expected a mapping"
+            )
+        merged = _deep_merge(defaults, t)
+        origin = {k: ("defaults", ) for k in defaults}
+        origin.update({k: ("trials", i) for k in t})
+        for k, v in sets:
+            _set_path(merged, k, v)
+            origin[k.split(".")[0]] = ("--set",)
+        trial = validate_trial(merged, file=file, lines=lines, override_keys=origin)
+        if trial.name in names:
+            raise ConfigError(
+                f"{file}: trials[{i}].name (line {lines.get(('trials', i, 'name'))}): "
+                f"duplicate trial name {trial.name!r}"
+            )
+        names.add(trial.name)
+        trials.append(trial)
+    return Experiment(
+        name=name,
+        description=str(data.get("description", "")),
+        source_path=file,
+        trials=tuple(trials),
+        raw=data,
+    )

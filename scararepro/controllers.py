@@ -1,0 +1,279 @@
+"""The saturated SMC of eq. (13) and its observers of the model mismatch (eq. 19).
+
+Control law (``law_form="paper"``, eq. 13 with the observer's compensation)::
+
+    u = N^(q, dq) + M^(q) (ddq_ref - b1 s(b2 r) - xi sign(r) - delta^)
+
+``law_form="textbook"`` also subtracts ``alpha de`` inside the bracket, so that the exact-
+model closed loop is ``dr = -b1 s(b2 r) - xi sign(r)`` instead of eq. (14).
+
+Every observer writes its estimate as ``delta^ = a(qbar) + B(q) u`` (eq. 19: the
+``phi_MN^T Psi`` term is ``a``; the ``phi_M^T chi u`` term is ``B u``). Because ``delta^``
+depends on ``u`` and ``u`` on ``delta^``, the law is solved explicitly:
+``(I + M^ B) u = v - M^ a`` (``loop="solve"``), or ``delta^`` uses the previous sample's
+``u`` (``loop="previous"``). Weights follow eqs. (29)-(30) by forward Euler at ``Ts``.
+
+Registry: :data:`CONTROLLERS` maps ``kind`` to an observer factory.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from itertools import product
+from typing import Protocol
+
+import numpy as np
+
+from scararepro.config import ControllerConfig, GRNNConfig, MLPConfig
+from scararepro.model import ArmParams, bias, mass_matrix, nominal_params
+from scararepro.saturation import SATURATIONS, SaturationFn
+
+#: Below this |det(I + M^ B)| the explicit solve is refused and the previous u is used.
+LOOP_DET_MIN = 1e-3
+
+
+class Observer(Protocol):
+    """What the SMC needs from an estimator of the mismatch ``delta`` (eq. 15)."""
+
+    def terms(self, qbar: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(a, B)`` with ``delta^ = a + B u``; shapes (2,) and (2, 2)."""
+        ...
+
+    def update(self, s: np.ndarray, qbar: np.ndarray, u: np.ndarray, dt: float) -> None:
+        """Advance the weights one sample with adaptation signal ``s`` (eqs. 29-30)."""
+        ...
+
+    def weight_norms(self) -> tuple[float, float]:
+        """Frobenius norms of the ``a``-weights and the ``B``-weights."""
+        ...
+
+
+class NoObserver:
+    """Non-adaptive SMC: ``delta^ = 0``."""
+
+    def terms(self, qbar: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return np.zeros(2), np.zeros((2, 2))
+
+    def update(self, s: np.ndarray, qbar: np.ndarray, u: np.ndarray, dt: float) -> None:
+        return None
+
+    def weight_norms(self) -> tuple[float, float]:
+        return 0.0, 0.0
+
+
+def _grid(lo: np.ndarray, hi: np.ndarray, points: tuple[int, ...], margin: float):
+    """Centres (in scaled units) and the scale per coordinate of a regular grid."""
+    span = np.maximum(hi - lo, 1e-6)
+    lo = lo - margin * span
+    hi = hi + margin * span
+    pts = np.asarray(points)
+    spacing = np.where(pts > 1, (hi - lo) / np.maximum(pts - 1, 1), hi - lo)
+    axes = [
+        np.linspace(0.0, (n - 1), n) if n > 1 else np.array([0.5]) for n in points
+    ]
+    centres = np.array(list(product(*axes)), dtype=float)
+    return centres, lo, spacing
+
+
+def normalised_gaussians(x: np.ndarray, centres: np.ndarray, spread: float) -> np.ndarray:
+    """``exp(-||x - z_i||^2 / (2 rho^2)) / sum_j exp(...)`` for scaled ``x`` (eq. 19, Psi).
+
+    The maximum exponent is subtracted first, so the result is finite for any finite x.
+    """
+    d2 = np.sum((centres - x) ** 2, axis=1)
+    z = -d2 / (2.0 * spread * spread)
+    w = np.exp(z - z.max())
+    return w / w.sum()
+
+
+@dataclass
+class GRNNObserver:
+    """GRNN of eq. (19): ``delta^_i = W_MN[:, i] . Psi(qbar) + sum_j W_M[:, i, j] . chi(q) u_j``."""
+
+    cfg: GRNNConfig
+    lo: np.ndarray
+    hi: np.ndarray
+    b3: float
+    b4: float
+    centres: np.ndarray = field(init=False)
+    origin: np.ndarray = field(init=False)
+    scale: np.ndarray = field(init=False)
+    chi_centres: np.ndarray = field(init=False)
+    chi_origin: np.ndarray = field(init=False)
+    chi_scale: np.ndarray = field(init=False)
+    w_mn: np.ndarray = field(init=False)
+    w_m: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.centres, self.origin, self.scale = _grid(
+            self.lo, self.hi, self.cfg.points, self.cfg.margin
+        )
+        self.chi_centres, self.chi_origin, self.chi_scale = _grid(
+            self.lo[:2], self.hi[:2], self.cfg.chi_points, self.cfg.margin
+        )
+        self.w_mn = np.zeros((len(self.centres), 2))
+        self.w_m = np.zeros((len(self.chi_centres), 2, 2))
+
+    def psi(self, qbar: np.ndarray) -> np.ndarray:
+        return normalised_gaussians((qbar - self.origin) / self.scale, self.centres, self.cfg.spread)
+
+    def chi(self, q: np.ndarray) -> np.ndarray:
+        x = (q - self.chi_origin) / self.chi_scale
+        return normalised_gaussians(x, self.chi_centres, self.cfg.spread)
+
+    def terms(self, qbar: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        a = self.w_mn.T @ self.psi(qbar)
+        b = np.einsum("k,kij->ij", self.chi(qbar[:2]), self.w_m)
+        if self.cfg.input_coupling == "diagonal":
+            b = np.diag(np.diag(b))
+        return a, b
+
+    def update(self, s: np.ndarray, qbar: np.ndarray, u: np.ndarray, dt: float) -> None:
+        # eq. (29): d/dt W_MN[:, i] = b3 s_i Psi ; eq. (30): d/dt W_M[:, i, j] = b4 s_i chi u_j
+        self.w_mn += dt * self.b3 * np.outer(self.psi(qbar), s)
+        g = dt * self.b4 * np.einsum("k,i,j->kij", self.chi(qbar[:2]), s, u)
+        if self.cfg.input_coupling == "diagonal":
+            g[:, 0, 1] = 0.0
+            g[:, 1, 0] = 0.0
+        self.w_m += g
+
+    def weight_norms(self) -> tuple[float, float]:
+        return float(np.linalg.norm(self.w_mn)), float(np.linalg.norm(self.w_m))
+
+
+@dataclass
+class MLPObserver:
+    """One-hidden-layer tanh MLP: ``h = tanh(W1 x + c)``, ``a = Wa^T h``, ``B_ij = WB_ij . h``.
+
+    The output weights follow eqs. (29)-(30) with ``h`` as regressor; the hidden layer
+    follows the gradient of ``s^T delta^`` (backpropagation of the same signal) with
+    gain ``hidden_gain``. Inputs are scaled to [-1, 1] over the reference's range.
+    """
+
+    cfg: MLPConfig
+    lo: np.ndarray
+    hi: np.ndarray
+    b3: float
+    b4: float
+    w1: np.ndarray = field(init=False)
+    c: np.ndarray = field(init=False)
+    wa: np.ndarray = field(init=False)
+    wb: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        rng = np.random.default_rng(self.cfg.seed)
+        h = self.cfg.hidden
+        self.mid = 0.5 * (self.lo + self.hi)
+        self.half = np.maximum(0.5 * (self.hi - self.lo), 1e-6)
+        self.w1 = rng.normal(0.0, self.cfg.init_scale / 2.0, size=(h, 4))
+        self.c = rng.uniform(-1.0, 1.0, size=h)
+        self.wa = np.zeros((h, 2))
+        self.wb = np.zeros((h, 2, 2))
+
+    def _hidden(self, qbar: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x = (qbar - self.mid) / self.half
+        return x, np.tanh(self.w1 @ x + self.c)
+
+    def terms(self, qbar: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        _, h = self._hidden(qbar)
+        return self.wa.T @ h, np.einsum("k,kij->ij", h, self.wb)
+
+    def update(self, s: np.ndarray, qbar: np.ndarray, u: np.ndarray, dt: float) -> None:
+        x, h = self._hidden(qbar)
+        # sensitivity of s^T delta^ to h, before the output weights move
+        dh = self.wa @ s + np.einsum("kij,i,j->k", self.wb, s, u)
+        self.wa += dt * self.b3 * np.outer(h, s)
+        self.wb += dt * self.b4 * np.einsum("k,i,j->kij", h, s, u)
+        if self.cfg.hidden_gain > 0.0:
+            g = dt * self.cfg.hidden_gain * dh * (1.0 - h * h)
+            self.w1 += np.outer(g, x)
+            self.c += g
+
+    def weight_norms(self) -> tuple[float, float]:
+        return float(np.linalg.norm(self.wa)), float(np.linalg.norm(self.wb))
+
+
+ObserverFactory = Callable[[ControllerConfig, np.ndarray, np.ndarray], Observer]
+
+CONTROLLERS: dict[str, ObserverFactory] = {
+    "smc": lambda cfg, lo, hi: NoObserver(),
+    "grnn": lambda cfg, lo, hi: GRNNObserver(cfg.grnn, lo, hi, cfg.gains.b3, cfg.gains.b4),
+    "mlp": lambda cfg, lo, hi: MLPObserver(cfg.mlp, lo, hi, cfg.gains.b3, cfg.gains.b4),
+}
+
+
+@dataclass
+class ControlOutput:
+    u: np.ndarray
+    delta_hat: np.ndarray
+    loop_fallback: bool
+
+
+@dataclass
+class SMC:
+    """Discrete-time saturated SMC with an observer; holds the observer's state.
+
+    Parameters
+    ----------
+    cfg : the controller section of a trial config.
+    saturation : name in :data:`scararepro.saturation.SATURATIONS`.
+    lo, hi : range of ``[q1, q2, dq1, dq2]`` over which the observer's inputs are scaled.
+    """
+
+    cfg: ControllerConfig
+    saturation: str
+    lo: np.ndarray
+    hi: np.ndarray
+    model: ArmParams = field(init=False)
+    sat: SaturationFn = field(init=False)
+    adapt_sat: SaturationFn = field(init=False)
+    observer: Observer = field(init=False)
+    u_prev: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.model = nominal_params(self.cfg.model_coriolis)
+        self.sat = SATURATIONS[self.saturation]
+        self.adapt_sat = (
+            self.sat if self.cfg.adaptation_signal == "saturation" else SATURATIONS["sin_atan"]
+        )
+        self.observer = CONTROLLERS[self.cfg.kind](self.cfg, self.lo, self.hi)
+        self.alpha = np.asarray(self.cfg.gains.alpha_pair)
+        self.xi = np.asarray(self.cfg.gains.xi_pair)
+        self.u_prev = np.zeros(2)
+
+    def step(
+        self, q: np.ndarray, dq: np.ndarray, ddq_ref: np.ndarray, e: np.ndarray, de: np.ndarray,
+        dt: float,
+    ) -> ControlOutput:
+        """Compute ``u`` from the measured state and errors, then adapt the observer."""
+        g = self.cfg.gains
+        r = de + self.alpha * e
+        acc = ddq_ref - g.b1 * self.sat(g.b2 * r) - self.xi * np.sign(r)
+        if self.cfg.law_form == "textbook":
+            acc = acc - self.alpha * de
+        m = mass_matrix(q, self.model)
+        v = bias(q, dq, self.model) + m @ acc
+        qbar = np.concatenate([q, dq])
+        a, b = self.observer.terms(qbar)
+        fallback = False
+        if self.cfg.loop == "solve":
+            k = np.eye(2) + m @ b
+            det = k[0, 0] * k[1, 1] - k[0, 1] * k[1, 0]
+            if abs(det) >= LOOP_DET_MIN:
+                rhs = v - m @ a
+                u = np.array(
+                    [
+                        (k[1, 1] * rhs[0] - k[0, 1] * rhs[1]) / det,
+                        (-k[1, 0] * rhs[0] + k[0, 0] * rhs[1]) / det,
+                    ]
+                )
+            else:
+                fallback = True
+                u = v - m @ (a + b @ self.u_prev)
+        else:
+            u = v - m @ (a + b @ self.u_prev)
+        dhat = a + b @ u if not fallback and self.cfg.loop == "solve" else a + b @ self.u_prev
+        self.observer.update(self.adapt_sat(g.b2 * r), qbar, u, dt)
+        self.u_prev = u
+        return ControlOutput(u=u, delta_hat=dhat, loop_fallback=fallback)

@@ -1,0 +1,99 @@
+"""Pure performance metrics of a trial (eq. 48 and the figures' error norm).
+
+All integrals use the composite trapezoidal rule over the recorded samples ``t_0 .. t_K``
+(error O(Ts^2) for smooth errors). Errors are converted to ``units`` (rad or deg) before
+integrating; ``u`` is in the paper's normalised command units.
+
+Examples
+--------
+>>> import numpy as np
+>>> t = np.linspace(0.0, 1.0, 1001)
+>>> e = np.stack([np.ones_like(t), np.zeros_like(t)], 1)
+>>> round(iae(t, e), 12), round(itae(t, e), 12)
+(1.0, 0.5)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+METRICS_SCHEMA = 1
+
+
+def _trapz(y: np.ndarray, t: np.ndarray) -> float:
+    return float(np.trapezoid(y, t)) if len(t) > 1 else 0.0
+
+
+def iae(t: np.ndarray, e: np.ndarray) -> float:
+    """``int_0^T (|e_1| + |e_2|) dt`` (eq. 48)."""
+    return _trapz(np.abs(e).sum(axis=1), t)
+
+
+def itae(t: np.ndarray, e: np.ndarray) -> float:
+    """``int_0^T t (|e_1| + |e_2|) dt`` (eq. 48)."""
+    return _trapz(t * np.abs(e).sum(axis=1), t)
+
+
+def error_norm(e: np.ndarray) -> np.ndarray:
+    """``||e|| = sqrt(e_1^2 + e_2^2)`` per sample, the figures' quantity (Figs. 6, 11)."""
+    return np.sqrt((e * e).sum(axis=1))
+
+
+def moving_average(x: np.ndarray, window: int) -> np.ndarray:
+    """Centred moving average of each column over ``window`` samples (edges shrink)."""
+    if window <= 1:
+        return x.copy()
+    c = np.cumsum(np.vstack([np.zeros((1, x.shape[1])), x]), axis=0)
+    n = len(x)
+    half = window // 2
+    lo = np.clip(np.arange(n) - half, 0, n)
+    hi = np.clip(np.arange(n) + half + 1, 0, n)
+    return (c[hi] - c[lo]) / (hi - lo)[:, None]
+
+
+def compute(
+    t: np.ndarray,
+    e_rad: np.ndarray,
+    u: np.ndarray,
+    *,
+    units: str = "deg",
+    chatter_window: float = 0.02,
+) -> dict[str, float]:
+    """All scalar metrics of one trial as a flat dict of floats.
+
+    Parameters
+    ----------
+    t : sample times [s], shape (N,).
+    e_rad : tracking error ``q - q_ref`` [rad], shape (N, 2).
+    u : control action, shape (N, 2).
+    units : ``"rad"`` or ``"deg"``: the unit of every error metric.
+    chatter_window : moving-average window [s] separating chattering from the signal.
+    """
+    scale = 180.0 / np.pi if units == "deg" else 1.0
+    e = e_rad * scale
+    dur = float(t[-1] - t[0]) if len(t) > 1 else 0.0
+    en = error_norm(e)
+    out: dict[str, float] = {
+        "IAE": iae(t, e),
+        "ITAE": itae(t, e),
+        "duration": dur,
+        "e_norm_max": float(en.max()),
+        "e_norm_mean": _trapz(en, t) / dur if dur > 0 else float(en[0]),
+        "u_sq_integral": _trapz((u * u).sum(axis=1), t),
+    }
+    out["ITAE_over_IAE"] = out["ITAE"] / out["IAE"] if out["IAE"] > 0 else float("nan")
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    win = max(1, int(round(chatter_window / dt)))
+    hf = u - moving_average(u, win)
+    for j in range(2):
+        i = j + 1
+        out[f"IAE_{i}"] = _trapz(np.abs(e[:, j]), t)
+        out[f"rms_e{i}"] = float(np.sqrt(_trapz(e[:, j] ** 2, t) / dur)) if dur > 0 else 0.0
+        out[f"max_abs_e{i}"] = float(np.abs(e[:, j]).max())
+        out[f"u{i}_max_abs"] = float(np.abs(u[:, j]).max())
+        # chattering: total variation of u per second, and the high-frequency part's
+        # peak as a percentage of max |u| (the paper's "about 10%" claim)
+        out[f"tv_u{i}_per_s"] = float(np.abs(np.diff(u[:, j])).sum() / dur) if dur > 0 else 0.0
+        umax = out[f"u{i}_max_abs"]
+        out[f"chatter_pct_u{i}"] = float(100.0 * np.abs(hf[:, j]).max() / umax) if umax else 0.0
+    return out

@@ -1,0 +1,203 @@
+"""Expand an experiment into trials, run them, and store results with their provenance.
+
+This is the I/O layer above the pure core. It writes the layout of
+:mod:`scararepro.storage`; a trial whose stored ``config_hash`` matches is skipped, so an
+interrupted run resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import platform
+import re
+import subprocess
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+
+from scararepro import __version__
+from scararepro import metrics as metrics_mod
+from scararepro.config import Experiment, TrialConfig
+from scararepro.storage import (
+    MANIFEST,
+    METRICS,
+    RESULTS_SCHEMA,
+    SERIES,
+    ResultsError,
+    read_json,
+    write_json,
+    write_parquet,
+)
+
+_PACKAGES = ("numpy", "scipy", "pandas", "pyarrow", "pydantic", "pyyaml", "numba")
+
+
+def trial_dirname(name: str) -> str:
+    """A file-system-safe folder name for a trial; a short hash keeps it unique.
+
+    >>> trial_dirname("grnn_smc")
+    'grnn_smc'
+    >>> trial_dirname("a/b")[:4]
+    'a_b-'
+    """
+    slug = re.sub(r"[^A-Za-z0-9._-]", "_", name).strip(".") or "trial"
+    if slug == name:
+        return slug
+    return f"{slug[:60]}-{hashlib.sha256(name.encode()).hexdigest()[:8]}"
+
+
+def package_versions() -> dict[str, str]:
+    out = {"python": platform.python_version(), "scararepro": __version__}
+    for p in _PACKAGES:
+        try:
+            out[p] = metadata.version(p)
+        except metadata.PackageNotFoundError:
+            out[p] = "absent"
+    return out
+
+
+def git_commit(where: Path | None = None) -> str | None:
+    """The commit of the source tree (``-dirty`` if modified), or None outside git."""
+    cwd = where or Path(__file__).resolve().parent
+    try:
+        sha = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=cwd, capture_output=True, text=True, timeout=5
+        )
+        if sha.returncode != 0:
+            return None
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=cwd, capture_output=True, text=True, timeout=5,
+        )  # fmt: skip
+        return sha.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+@dataclass
+class TrialOutcome:
+    name: str
+    dirname: str
+    metrics: dict
+    skipped: bool
+    seconds: dict = field(default_factory=dict)
+
+
+def trial_metrics(cfg: TrialConfig, result) -> dict:
+    """The ``metrics.json`` payload of a simulated trial."""
+    m = metrics_mod.compute(
+        result.t, result.e, result.u,
+        units=cfg.metrics.units, chatter_window=cfg.metrics.chatter_window,
+    )  # fmt: skip
+    return {
+        "schema_version": metrics_mod.METRICS_SCHEMA,
+        "trial": cfg.name,
+        "source": "sim",
+        "status": result.status,
+        "diverged_at": result.diverged_at,
+        "reason": result.reason,
+        "complete": result.status == "ok",
+        "config_hash": cfg.config_hash(),
+        "seed": cfg.timing.seed,
+        "controller": cfg.controller.kind,
+        "saturation": cfg.saturation.kind,
+        "law_form": cfg.controller.law_form,
+        "units": cfg.metrics.units,
+        "T": cfg.timing.T,
+        "Ts": cfg.timing.Ts,
+        "loop_fallbacks": result.loop_fallbacks,
+        **m,
+    }
+
+
+def _stored_hash(trial_dir: Path) -> str | None:
+    try:
+        if not (trial_dir / SERIES).is_file():
+            return None
+        return read_json(trial_dir / METRICS).get("config_hash")
+    except ResultsError:
+        return None
+
+
+def run_trial(cfg: TrialConfig, trial_dir: Path, progress=None) -> TrialOutcome:
+    """Simulate one trial and store its series and metrics (series first, metrics last)."""
+    from scararepro.sim import simulate
+
+    t0 = time.perf_counter()
+    res = simulate(cfg, progress=progress)
+    t1 = time.perf_counter()
+    m = trial_metrics(cfg, res)
+    write_parquet(trial_dir / SERIES, res.to_pandas())
+    write_json(trial_dir / METRICS, m)
+    t2 = time.perf_counter()
+    return TrialOutcome(cfg.name, trial_dir.name, m, False, {"simulate": t1 - t0, "write": t2 - t1})
+
+
+def manifest(exp: Experiment, outcomes: list[TrialOutcome], wall: float, complete: bool) -> dict:
+    src = Path(exp.source_path)
+    try:
+        file_sha = hashlib.sha256(src.read_bytes()).hexdigest()
+    except OSError:
+        file_sha = None
+    resolved = [t.model_dump(mode="json") for t in exp.trials]
+    return {
+        "schema_version": RESULTS_SCHEMA,
+        "experiment": exp.name,
+        "description": exp.description,
+        "config_file": str(src),
+        "config_file_sha256": file_sha,
+        "config_hash": hashlib.sha256(repr(resolved).encode()).hexdigest()[:16],
+        "resolved_config": resolved,
+        "trials": [
+            {"name": o.name, "dir": o.dirname, "config_hash": o.metrics.get("config_hash"),
+             "seed": o.metrics.get("seed"), "status": o.metrics.get("status"),
+             "source": o.metrics.get("source", "sim")}
+            for o in outcomes
+        ],  # fmt: skip
+        "complete": complete,
+        "versions": package_versions(),
+        "git_commit": git_commit(),
+        "wall_time_s": round(wall, 3),
+    }
+
+
+TrialRunner = Callable[[TrialConfig, Path], TrialOutcome]
+
+
+def run_experiment(
+    exp: Experiment,
+    out_dir: Path,
+    *,
+    resume: bool = True,
+    on_start: Callable[[int, TrialConfig], None] | None = None,
+    on_done: Callable[[TrialOutcome], None] | None = None,
+    progress=None,
+) -> list[TrialOutcome]:
+    """Run every trial of ``exp`` under ``out_dir/<experiment>/`` and write the manifest.
+
+    Trials already stored with the same config hash are skipped when ``resume``. On
+    KeyboardInterrupt the manifest is written (``complete: false``) and the interrupt
+    re-raised; finished trials stay on disk.
+    """
+    exp_dir = Path(out_dir) / exp.name
+    t0 = time.perf_counter()
+    outcomes: list[TrialOutcome] = []
+    complete = False
+    try:
+        for i, cfg in enumerate(exp.trials):
+            tdir = exp_dir / trial_dirname(cfg.name)
+            if on_start:
+                on_start(i, cfg)
+            if resume and _stored_hash(tdir) == cfg.config_hash():
+                o = TrialOutcome(cfg.name, tdir.name, read_json(tdir / METRICS), True)
+            else:
+                o = run_trial(cfg, tdir, progress=progress)
+            outcomes.append(o)
+            if on_done:
+                on_done(o)
+        complete = True
+    finally:
+        write_json(exp_dir / MANIFEST, manifest(exp, outcomes, time.perf_counter() - t0, complete))
+    return outcomes
