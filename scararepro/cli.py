@@ -76,6 +76,12 @@ def report(
     typer.echo(f"report written to {written}")
 
 
+# --- logs commands (issue 4): export, observe ---
+
+
+# --- sweep commands (issue 6): sweep ---
+
+
 def main() -> None:
     """Console-script entry point."""
     try:
