@@ -14,6 +14,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -193,6 +194,9 @@ class MLPConfig(_Model):
     """One-hidden-layer tanh MLP observer (output layer by eqs. (29)-(30), hidden by backprop)."""
 
     hidden: Annotated[int, Field(ge=1)] = 20
+    #: Scale of the hidden features: ``sqrt_width`` divides them by sqrt(hidden) so that
+    #: ||h|| <= 1 as for the normalised GRNN basis; ``none`` keeps raw tanh outputs.
+    feature_scaling: Literal["sqrt_width", "none"] = "sqrt_width"
     hidden_gain: NonNeg = 0.5
     init_scale: Pos = 1.0
     seed: int = 0
@@ -249,6 +253,8 @@ class MetricsConfig(_Model):
     units: Literal["rad", "deg"] = "deg"
     #: Moving-average window [s] that separates chattering from the control signal.
     chatter_window: Pos = 0.02
+    #: Initial interval [s] left out of the chattering index (the start-up transient).
+    chatter_skip: NonNeg = 1.0
 
 
 class TrialConfig(_Model):
@@ -268,12 +274,82 @@ class TrialConfig(_Model):
         return hashlib.sha256(blob).hexdigest()[:16]
 
 
+# --------------------------------------------------------------------------- logged trials
+class LogUnits(_Model):
+    """Units of a log's columns: angles (and angle per time unit for velocities), time."""
+
+    angle: Literal["rad", "deg"] = "rad"
+    time: Literal["s", "ms"] = "s"
+
+
+class LogMetadata(_Model):
+    """Free-text provenance of a logged run, copied into its ``metrics.json``."""
+
+    robot: str = ""
+    date: str = ""
+    controller: str = ""
+    notes: str = ""
+
+
+class LogTrialConfig(_Model):
+    """A recorded tracking run (``source: log``); see docs/logs.md for the file format.
+
+    ``path`` is resolved against the experiment file's folder. ``plant.link_lengths`` gives
+    x, y by forward kinematics, ``controller.gains.alpha`` gives ``r = de + alpha e``, and
+    ``controller`` + ``saturation`` are what ``scararepro observe`` replays. ``timing`` and
+    ``trajectory`` inherited from ``defaults`` (or ``--set``) are dropped: the log fixes them.
+    """
+
+    name: str = Field(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f]+$")
+    source: Literal["log"]
+    path: str = Field(min_length=1)
+    format: Literal["auto", "csv", "parquet"] = "auto"
+    units: LogUnits = LogUnits()
+    #: Irregular sampling: refuse the log, or interpolate linearly onto a uniform grid.
+    resample: Literal["refuse", "linear"] = "refuse"
+    #: Angles beyond LOG_ANGLE_LIMIT when ``units.angle: rad``: warn, or refuse the log.
+    unit_check: Literal["warn", "error"] = "warn"
+    metadata: LogMetadata = LogMetadata()
+    notes: str = ""
+    plant: PlantConfig = PlantConfig()
+    controller: ControllerConfig = ControllerConfig()
+    saturation: SaturationConfig = SaturationConfig()
+    metrics: MetricsConfig = MetricsConfig()
+
+    @property
+    def timing(self) -> TimingConfig:
+        """Placeholder for code written for simulated trials; T and Ts come from the log."""
+        return TimingConfig.model_construct(T=float("nan"), Ts=float("nan"), substeps=1, seed=0)
+
+    def config_hash(self) -> str:
+        """SHA-256 (first 16 hex) of the config without ``path`` plus the log file's SHA-256.
+
+        A moved log keeps its hash; an edited one does not. A missing file hashes as
+        ``"missing"`` (reading it then fails with a clear error).
+        """
+        d = self.model_dump(mode="json")
+        d.pop("path")
+        h = hashlib.sha256()
+        try:
+            with open(self.path, "rb") as fh:
+                for chunk in iter(lambda: fh.read(1 << 20), b""):
+                    h.update(chunk)
+            d["log_sha256"] = h.hexdigest()
+        except OSError:
+            d["log_sha256"] = "missing"
+        blob = json.dumps(d, sort_keys=True).encode()
+        return hashlib.sha256(blob).hexdigest()[:16]
+
+
+AnyTrialConfig = TrialConfig | LogTrialConfig
+
+
 class Experiment(BaseModel):
     model_config = ConfigDict(frozen=True)
     name: str
     description: str
     source_path: str
-    trials: tuple[TrialConfig, ...]
+    trials: tuple[AnyTrialConfig, ...]
     raw: dict[str, Any]
 
 
@@ -382,14 +458,16 @@ def validate_trial(
     file: str,
     lines: Mapping[tuple, int],
     override_keys: Mapping[str, tuple],
-) -> TrialConfig:
+    model: type[_Model] = TrialConfig,
+) -> Any:
     """Validate a merged trial dict; map the first error back to a key path and line.
 
     ``override_keys`` maps a top-level section name to the YAML path prefix where it was
-    written for this trial (the trial itself, ``defaults`` or ``--set``).
+    written for this trial (the trial itself, ``defaults`` or ``--set``). ``model`` is
+    :class:`TrialConfig` or :class:`LogTrialConfig`.
     """
     try:
-        return TrialConfig.model_validate(merged)
+        return model.model_validate(merged)
     except ValidationError as exc:
         err = exc.errors()[0]
         loc = _clean_loc(tuple(err["loc"]))
@@ -432,6 +510,22 @@ def load_yaml(path: Path) -> tuple[Any, dict[tuple, int]]:
         raise ConfigError(f"{path}{where}: not valid YAML: {problem}") from None
     lines = _line_map(node) if node is not None else {}
     return data, lines
+
+
+def _validate_log_trial(
+    merged: dict, file: Path, lines: Mapping[tuple, int], origin: Mapping[str, tuple]
+) -> LogTrialConfig:
+    """Validate a ``source: log`` trial; resolve its ``path`` against the file's folder."""
+    for k in ("timing", "trajectory"):  # fixed by the log; only inherited ones are dropped
+        if k in merged and origin.get(k, ("defaults",))[0] != "trials":
+            merged.pop(k)
+    trial = validate_trial(
+        merged, file=str(file), lines=lines, override_keys=origin, model=LogTrialConfig
+    )
+    p = Path(trial.path).expanduser()
+    if not p.is_absolute():
+        p = file.parent / p
+    return trial.model_copy(update={"path": os.path.normpath(p.absolute())})
 
 
 _TOP_KEYS = {"experiment", "description", "defaults", "trials", "sweep"}
@@ -477,7 +571,11 @@ def load_experiment(path: Path, overrides: list[str] | None = None) -> Experimen
         for k, v in sets:
             _set_path(merged, k, v)
             origin[k.split(".")[0]] = ("--set",)
-        trial = validate_trial(merged, file=file, lines=lines, override_keys=origin)
+        trial: AnyTrialConfig
+        if merged.get("source") == "log":
+            trial = _validate_log_trial(merged, path, lines, origin)
+        else:
+            trial = validate_trial(merged, file=file, lines=lines, override_keys=origin)
         if trial.name in names:
             raise ConfigError(
                 f"{file}: trials[{i}].name (line {lines.get(('trials', i, 'name'))}): "

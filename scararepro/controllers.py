@@ -170,10 +170,13 @@ class MLPObserver:
         self.c = rng.uniform(-1.0, 1.0, size=h)
         self.wa = np.zeros((h, 2))
         self.wb = np.zeros((h, 2, 2))
+        # "sqrt_width": ||h|| <= 1 like the normalised GRNN basis (||Psi|| <= 1), so that the
+        # same b3, b4 give both observers the same bound on their adaptation rate.
+        self.feature_scale = 1.0 / np.sqrt(h) if self.cfg.feature_scaling == "sqrt_width" else 1.0
 
     def _hidden(self, qbar: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         x = (qbar - self.mid) / self.half
-        return x, np.tanh(self.w1 @ x + self.c)
+        return x, np.tanh(self.w1 @ x + self.c) * self.feature_scale
 
     def terms(self, qbar: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         _, h = self._hidden(qbar)
@@ -186,7 +189,8 @@ class MLPObserver:
         self.wa += dt * self.b3 * np.outer(h, s)
         self.wb += dt * self.b4 * np.einsum("k,i,j->kij", h, s, u)
         if self.cfg.hidden_gain > 0.0:
-            g = dt * self.cfg.hidden_gain * dh * (1.0 - h * h)
+            th = h / self.feature_scale  # the unscaled tanh activations
+            g = dt * self.cfg.hidden_gain * dh * self.feature_scale * (1.0 - th * th)
             self.w1 += np.outer(g, x)
             self.c += g
 

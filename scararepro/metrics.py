@@ -58,6 +58,7 @@ def compute(
     *,
     units: str = "deg",
     chatter_window: float = 0.02,
+    chatter_skip: float = 1.0,
 ) -> dict[str, float]:
     """All scalar metrics of one trial as a flat dict of floats.
 
@@ -68,6 +69,12 @@ def compute(
     u : control action, shape (N, 2).
     units : ``"rad"`` or ``"deg"``: the unit of every error metric.
     chatter_window : moving-average window [s] separating chattering from the signal.
+    chatter_skip : initial time [s] excluded from the chattering percentage.
+
+    ``chatter_pct_u{i}`` is ``100 * P99(|u_i - movavg(u_i)|) / max|u_i|`` over ``t >= t_0 +
+    chatter_skip``: the amplitude of the high-frequency part of u relative to its maximum,
+    the quantity of the paper's "about 10 %" claim (the 99th percentile, not the maximum,
+    so that isolated switching events such as a payload step do not dominate).
     """
     scale = 180.0 / np.pi if units == "deg" else 1.0
     e = e_rad * scale
@@ -85,6 +92,9 @@ def compute(
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
     win = max(1, int(round(chatter_window / dt)))
     hf = u - moving_average(u, win)
+    keep = t >= t[0] + chatter_skip
+    if not np.any(keep):
+        keep = np.ones_like(t, dtype=bool)
     for j in range(2):
         i = j + 1
         out[f"IAE_{i}"] = _trapz(np.abs(e[:, j]), t)
@@ -95,5 +105,6 @@ def compute(
         # peak as a percentage of max |u| (the paper's "about 10%" claim)
         out[f"tv_u{i}_per_s"] = float(np.abs(np.diff(u[:, j])).sum() / dur) if dur > 0 else 0.0
         umax = out[f"u{i}_max_abs"]
-        out[f"chatter_pct_u{i}"] = float(100.0 * np.abs(hf[:, j]).max() / umax) if umax else 0.0
+        amp = float(np.percentile(np.abs(hf[keep, j]), 99.0))
+        out[f"chatter_pct_u{i}"] = 100.0 * amp / umax if umax else 0.0
     return out

@@ -90,6 +90,7 @@ def trial_metrics(cfg: TrialConfig, result) -> dict:
     m = metrics_mod.compute(
         result.t, result.e, result.u,
         units=cfg.metrics.units, chatter_window=cfg.metrics.chatter_window,
+        chatter_skip=cfg.metrics.chatter_skip,
     )  # fmt: skip
     return {
         "schema_version": metrics_mod.METRICS_SCHEMA,
