@@ -40,14 +40,24 @@ def error_norm(e: np.ndarray) -> np.ndarray:
 
 
 def moving_average(x: np.ndarray, window: int) -> np.ndarray:
-    """Centred moving average of each column over ``window`` samples (edges shrink)."""
+    """Centred moving average of each column over ``window`` samples.
+
+    The window spans ``2 (window // 2) + 1`` samples centred on each sample; near the
+    ends it shrinks *symmetrically* (half-width ``min(window // 2, k, N - 1 - k)``), so a
+    linear signal is reproduced exactly everywhere. (A one-sided shrink biased the ends by
+    half the window times the slope, which the chatter metric read as chattering.)
+
+    >>> moving_average(np.arange(5.0)[:, None], 3).ravel().tolist()
+    [0.0, 1.0, 2.0, 3.0, 4.0]
+    """
     if window <= 1:
         return x.copy()
     c = np.cumsum(np.vstack([np.zeros((1, x.shape[1])), x]), axis=0)
     n = len(x)
-    half = window // 2
-    lo = np.clip(np.arange(n) - half, 0, n)
-    hi = np.clip(np.arange(n) + half + 1, 0, n)
+    k = np.arange(n)
+    half = np.minimum(np.minimum(window // 2, k), n - 1 - k)
+    lo = k - half
+    hi = k + half + 1
     return (c[hi] - c[lo]) / (hi - lo)[:, None]
 
 

@@ -39,8 +39,18 @@ def sat(x: np.ndarray) -> np.ndarray:
 
 
 def sin_atan(x: np.ndarray) -> np.ndarray:
-    """``sin(atan(x)) = x / sqrt(1 + x^2)`` (eq. 12), computed in the algebraic form."""
-    return x / np.sqrt(1.0 + x * x)
+    """``sin(atan(x)) = x / sqrt(1 + x^2)`` (eq. 12), computed in the algebraic form.
+
+    The denominator is ``hypot(1, x)``: ``1 + x * x`` overflows for ``|x| > ~1.3e154``
+    and made the result 0 (and NaN at infinity) instead of +-1.
+
+    >>> float(sin_atan(np.array(1e200))), float(sin_atan(np.array(-np.inf)))
+    (1.0, -1.0)
+    """
+    x = np.asarray(x, dtype=float)
+    with np.errstate(invalid="ignore"):  # inf / inf, replaced by sign(x) below
+        y = x / np.hypot(1.0, x)
+    return np.where(np.isinf(x), np.sign(x), y)
 
 
 register("sat", sat, "sat(x) = clip(x, -1, 1)")
