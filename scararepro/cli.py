@@ -38,6 +38,9 @@ def run(
     ] = None,
     fresh: Annotated[bool, typer.Option(help="Re-run trials even if already stored.")] = False,
     profile: Annotated[bool, typer.Option(help="Print the time split.")] = False,
+    strict: Annotated[
+        bool, typer.Option(help="Logged trials: treat unit warnings as errors.")
+    ] = False,
 ) -> None:
     """Run every trial of CONFIG and store series, metrics and a manifest under OUT."""
     from scararepro.config import ConfigError, load_experiment
@@ -48,6 +51,7 @@ def run(
     except ConfigError as exc:
         fail(str(exc))
         return
+    _check_logs(exp, strict)  # issue 4: every log validated before anything is written
     from scararepro.console import run_with_console
 
     code = run_with_console(exp, out, resume=not fresh, profile=profile, t_import=t_import)
@@ -77,9 +81,153 @@ def report(
 
 
 # --- logs commands (issue 4): export, observe ---
+def _check_logs(exp, strict: bool) -> None:
+    """Read every ``source: log`` trial; print its warnings; exit 2 on a bad log."""
+    from scararepro.logs import LogError, read_trial_log
+
+    for cfg in exp.trials:
+        if cfg.source != "log":
+            continue
+        try:
+            data = read_trial_log(cfg, strict=strict)
+        except LogError as exc:
+            fail(str(exc))
+            return
+        for w in data.warnings:
+            typer.echo(f"warning: {w}", err=True)
+
+
+@app.command()
+def export(
+    run_dir: Annotated[Path, typer.Argument(help="Experiment folder or one trial folder.")],
+    format_: Annotated[str, typer.Option("--format", "-f", help="csv or parquet.")] = "csv",
+    out: Annotated[Path, typer.Option("--out", "-o", help="Folder for the logs.")] = Path(
+        "exports"
+    ),
+    every: Annotated[int, typer.Option(help="Keep every N-th sample (decimate).")] = 1,
+) -> None:
+    """Write stored trials in the log format (rad, s; docs/logs.md), one file per trial."""
+    from scararepro.export import export_run
+    from scararepro.storage import ResultsError
+
+    try:
+        done = export_run(run_dir, out, format_, every)
+    except ResultsError as exc:
+        fail(str(exc))
+        return
+    for d in done:
+        for w in d.warnings:
+            typer.echo(f"warning: {d.trial}: {w}", err=True)
+        typer.echo(f"{d.trial}: {d.rows} rows -> {d.path}")
+
+
+@app.command()
+def observe(
+    log: Annotated[Path, typer.Argument(help="Log file (CSV or Parquet).")],
+    config: Annotated[Path, typer.Option("--config", "-c", help="Experiment YAML.")],
+    trial: Annotated[
+        str | None, typer.Option(help="Trial whose controller to replay (default: first GRNN/MLP).")
+    ] = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Write delta_hat here (.csv or .parquet).")
+    ] = None,
+) -> None:
+    """Replay the GRNN/MLP observer of a config's trial offline over LOG."""
+    import json
+
+    from scararepro.config import ConfigError, load_experiment
+    from scararepro.logs import LogError, read_log, read_trial_log
+    from scararepro.observe import replay, summary
+
+    try:
+        exp = load_experiment(config)
+    except ConfigError as exc:
+        fail(str(exc))
+        return
+    names = [t.name for t in exp.trials]
+    if trial is None:
+        pick = [t for t in exp.trials if t.controller.kind != "smc"] or list(exp.trials)
+        cfg = pick[0]
+    elif trial in names:
+        cfg = exp.trials[names.index(trial)]
+    else:
+        import difflib
+
+        close = difflib.get_close_matches(trial, names, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        fail(f"{config}: --trial {trial!r}: no such trial{hint} (trials: {', '.join(names)})")
+        return
+    if cfg.controller.kind == "smc":
+        fail(f"{config}: trial {cfg.name!r} has controller smc: no observer to replay")
+        return
+    try:
+        if cfg.source == "log":  # read LOG with that trial's units and resampling rule
+            data = read_trial_log(cfg.model_copy(update={"path": str(log)}))
+        else:
+            data = read_log(log)
+    except LogError as exc:
+        fail(str(exc))
+        return
+    for w in data.warnings:
+        typer.echo(f"warning: {w}", err=True)
+    rep = replay(cfg, data)
+    if out is not None:
+        from scararepro.export import write_log
+
+        suffix = out.suffix.lower()
+        if suffix not in (".csv", ".parquet"):
+            fail(f"--out {out}: expected a .csv or .parquet file name")
+            return
+        header = [f"scararepro observe: {cfg.controller.kind} of trial {cfg.name!r} over {log}"]
+        write_log(rep.to_pandas(), out, suffix[1:], header)
+    typer.echo(json.dumps({"trial": cfg.name, "log": str(log), **summary(rep, data)}, indent=2))
 
 
 # --- sweep commands (issue 6): sweep ---
+@app.command()
+def sweep(
+    spec: Annotated[Path, typer.Argument(help="Experiment YAML with sweep:, or base: file.")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Results folder.")] = Path("runs"),
+    workers: Annotated[
+        int | None, typer.Option(help="Processes / Dask workers (default: CPU count).")
+    ] = None,
+    executor: Annotated[str, typer.Option(help="local or dask.")] = "local",
+    address: Annotated[
+        str | None, typer.Option(help="Dask scheduler, tcp://HOST:PORT (dask only).")
+    ] = None,
+    set_: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="Override a config key of every base trial."),
+    ] = None,
+    fresh: Annotated[bool, typer.Option(help="Re-run trials even if already stored.")] = False,
+    engine: Annotated[
+        str, typer.Option(help="auto (compiled loop where supported), reference or numba.")
+    ] = "auto",
+    progress: Annotated[bool, typer.Option(help="Show the progress bar.")] = True,
+) -> None:
+    """Expand SPEC (grid / zip / random, replicates), run every trial, store sweep.parquet."""
+    from scararepro.config import ConfigError
+    from scararepro.executors import ExecutorError, make_executor
+    from scararepro.storage import ResultsError
+    from scararepro.sweep import load_sweep, run_with_progress
+
+    if engine not in ("auto", "reference", "numba"):
+        fail(f"--engine {engine!r}: expected auto, reference or numba")
+    try:
+        sw = load_sweep(spec, set_ or [])
+        ex = make_executor(executor, workers=workers, address=address)
+    except (ConfigError, ExecutorError) as exc:
+        fail(str(exc))
+        return
+    try:
+        _, code = run_with_progress(
+            sw, out, executor=ex, resume=not fresh, engine=engine, show=progress
+        )
+    except ResultsError as exc:
+        fail(str(exc))
+        return
+    raise typer.Exit(code)
+
 
 
 def main() -> None:

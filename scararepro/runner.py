@@ -122,10 +122,32 @@ def _stored_hash(trial_dir: Path) -> str | None:
         return None
 
 
+def run_log_trial(cfg, trial_dir: Path, data=None) -> TrialOutcome:
+    """Ingest one logged trial (``source: log``) into the same layout as a simulated one.
+
+    ``data`` is the already validated :class:`scararepro.logs.LogData`, else the log is
+    read (and fully validated) here before anything is written.
+    """
+    from scararepro import logs
+
+    t0 = time.perf_counter()
+    if data is None:
+        data = logs.read_trial_log(cfg)
+    series = logs.to_series(data, cfg.controller.gains.alpha_pair, cfg.plant.link_lengths)
+    m = logs.log_metrics(cfg, data)
+    t1 = time.perf_counter()
+    write_parquet(trial_dir / SERIES, series)
+    write_json(trial_dir / METRICS, m)
+    t2 = time.perf_counter()
+    return TrialOutcome(cfg.name, trial_dir.name, m, False, {"simulate": t1 - t0, "write": t2 - t1})
+
+
 def run_trial(cfg: TrialConfig, trial_dir: Path, progress=None) -> TrialOutcome:
     """Simulate one trial and store its series and metrics (series first, metrics last)."""
     from scararepro.sim import simulate
 
+    if cfg.source == "log":  # a LogTrialConfig (issue 4)
+        return run_log_trial(cfg, trial_dir)
     t0 = time.perf_counter()
     res = simulate(cfg, progress=progress)
     t1 = time.perf_counter()
@@ -167,6 +189,20 @@ def manifest(exp: Experiment, outcomes: list[TrialOutcome], wall: float, complet
 TrialRunner = Callable[[TrialConfig, Path], TrialOutcome]
 
 
+def _prepare_logs(exp: Experiment, exp_dir: Path, resume: bool) -> dict:
+    """Read every logged trial that will run; raises scararepro.logs.LogError on a bad one."""
+    todo = [
+        c for c in exp.trials
+        if c.source == "log"
+        and not (resume and _stored_hash(exp_dir / trial_dirname(c.name)) == c.config_hash())
+    ]  # fmt: skip
+    if not todo:
+        return {}
+    from scararepro import logs
+
+    return {c.name: logs.read_trial_log(c) for c in todo}
+
+
 def run_experiment(
     exp: Experiment,
     out_dir: Path,
@@ -186,6 +222,8 @@ def run_experiment(
     t0 = time.perf_counter()
     outcomes: list[TrialOutcome] = []
     complete = False
+    # logged trials are read and validated in full before anything is written (issue 4)
+    log_data = _prepare_logs(exp, exp_dir, resume)
     try:
         for i, cfg in enumerate(exp.trials):
             tdir = exp_dir / trial_dirname(cfg.name)
@@ -193,6 +231,8 @@ def run_experiment(
                 on_start(i, cfg)
             if resume and _stored_hash(tdir) == cfg.config_hash():
                 o = TrialOutcome(cfg.name, tdir.name, read_json(tdir / METRICS), True)
+            elif cfg.source == "log":
+                o = run_log_trial(cfg, tdir, log_data.pop(cfg.name, None))
             else:
                 o = run_trial(cfg, tdir, progress=progress)
             outcomes.append(o)
