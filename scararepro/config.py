@@ -23,7 +23,9 @@ import yaml
 from pydantic import (
     BaseModel,
     ConfigDict,
+    Discriminator,
     Field,
+    Tag,
     ValidationError,
     field_validator,
     model_validator,
@@ -42,8 +44,22 @@ class ConfigError(Exception):
     """A config (or command-line override) that does not validate. ``str()`` is one line."""
 
 
+def _has_bool(v: Any) -> bool:
+    return isinstance(v, bool) or (isinstance(v, list | tuple) and any(map(_has_bool, v)))
+
+
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # NaN/inf would pass the ``gt``/``ge`` bounds of some fields and poison a whole run.
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_bool(cls, v: Any) -> Any:
+        # No config field is boolean; pydantic's lax mode would read YAML ``yes``/``true``
+        # as 1.0 in a number field (``T: true`` ran a 1 s trial).
+        if _has_bool(v):
+            raise ValueError("got a boolean (YAML true/false/yes/no/on/off); expected a value")
+        return v
 
 
 def _pair(v: PerJoint) -> tuple[float, float]:
@@ -85,7 +101,15 @@ class CartesianLissajous(_Model):
     initial_velocity_error: tuple[float, float] = (0.0, 0.0)
 
 
-Trajectory = Annotated[JointLissajous | CartesianLissajous, Field(discriminator="space")]
+def _space_tag(v: Any) -> Any:
+    """Discriminator of a trajectory; a mapping without ``space`` is a joint trajectory."""
+    return v.get("space", "joint") if isinstance(v, dict) else getattr(v, "space", "joint")
+
+
+Trajectory = Annotated[
+    Annotated[JointLissajous, Tag("joint")] | Annotated[CartesianLissajous, Tag("cartesian")],
+    Discriminator(_space_tag),
+]
 
 
 # --------------------------------------------------------------------------- plant
@@ -375,10 +399,19 @@ _LineLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _con
 
 
 def _line_map(node: yaml.Node, prefix: tuple = (), out: dict | None = None) -> dict[tuple, int]:
+    """``{key_path: line}`` of a composed YAML tree; refuses duplicate keys, naming the path."""
     out = {} if out is None else out
     if isinstance(node, yaml.MappingNode):
+        seen: dict[Any, int] = {}
         for k, v in node.value:
-            path = (*prefix, k.value)
+            key = k.value if isinstance(k, yaml.ScalarNode) else repr(k.value)
+            path = (*prefix, key)
+            if key in seen:
+                raise ConfigError(
+                    f"{_fmt_path(path)} (line {k.start_mark.line + 1}): duplicate key "
+                    f"(first at line {seen[key]})"
+                )
+            seen[key] = k.start_mark.line + 1
             out[path] = k.start_mark.line + 1
             _line_map(v, path, out)
     elif isinstance(node, yaml.SequenceNode):
@@ -440,6 +473,9 @@ def _describe(err: dict) -> str:
     msg = err.get("msg", "invalid")
     if err.get("type") == "extra_forbidden":
         return "unknown key"
+    if err.get("type") == "union_tag_invalid":
+        ctx = err.get("ctx", {})
+        return f"got {ctx.get('tag')!r}; expected one of {ctx.get('expected_tags')}"
     if err.get("type") == "literal_error":
         ctx = err.get("ctx", {})
         return f"got {err.get('input')!r}; expected {ctx.get('expected', 'a listed value')}"
@@ -459,24 +495,29 @@ def validate_trial(
     lines: Mapping[tuple, int],
     override_keys: Mapping[str, tuple],
     model: type[_Model] = TrialConfig,
+    key_origins: Mapping[str, tuple] | None = None,
 ) -> Any:
     """Validate a merged trial dict; map the first error back to a key path and line.
 
     ``override_keys`` maps a top-level section name to the YAML path prefix where it was
     written for this trial (the trial itself, ``defaults`` or ``--set``). ``model`` is
-    :class:`TrialConfig` or :class:`LogTrialConfig`.
+    :class:`TrialConfig` or :class:`LogTrialConfig`. ``key_origins``, if given, refines
+    this per dotted key path (see :func:`_key_origins`); it wins over ``override_keys``.
     """
     try:
         return model.model_validate(merged)
     except ValidationError as exc:
         err = exc.errors()[0]
         loc = _clean_loc(tuple(err["loc"]))
+        if err.get("type") == "union_tag_invalid" and loc and loc[-1] == "trajectory":
+            loc = (*loc, "space")
         section = loc[0] if loc else ""
         prefix = override_keys.get(str(section), ())
-        if prefix == ("--set",):
-            raise ConfigError(
-                f"{file}: --set {_fmt_path(loc)}: {_describe(err)}"
-            ) from None
+        if key_origins is not None:
+            prefix = _origin_of(loc, key_origins)
+        if prefix[:1] == ("--set",):
+            key = prefix[1] if len(prefix) > 1 and len(prefix[1]) > len(_fmt_path(loc)) else None
+            raise ConfigError(f"{file}: --set {key or _fmt_path(loc)}: {_describe(err)}") from None
         path = (*prefix, *loc)
         line = None
         for n in range(len(path), 0, -1):
@@ -500,6 +541,7 @@ def load_yaml(path: Path) -> tuple[Any, dict[tuple, int]]:
         raise ConfigError(f"{path}: cannot read as UTF-8 text ({exc})") from None
     try:
         node = yaml.compose(text, Loader=_LineLoader)  # type: ignore[arg-type]
+        lines = _line_map(node) if node is not None else {}
         data = yaml.load(text, Loader=_LineLoader)  # noqa: S506 - SafeLoader subclass
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
@@ -508,8 +550,51 @@ def load_yaml(path: Path) -> tuple[Any, dict[tuple, int]]:
         where = f" (line {mark.line + 1})" if mark is not None else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise ConfigError(f"{path}{where}: not valid YAML: {problem}") from None
-    lines = _line_map(node) if node is not None else {}
     return data, lines
+
+
+def _key_origins(defaults: Mapping, trial: Mapping, index: int, sets: list) -> dict[str, tuple]:
+    """Where each dotted key path of a merged trial was written.
+
+    Values are ``("defaults",)``, ``("trials", index)`` or ``("--set", key)``; the key
+    ``""`` is the fallback (the trial itself, e.g. for a missing required key).
+    """
+    out: dict[str, tuple] = {"": ("trials", index)}
+
+    def walk(d: Mapping, prefix: str, origin: tuple) -> None:
+        for k, v in d.items():
+            key = f"{prefix}.{k}" if prefix else str(k)
+            out[key] = origin
+            if isinstance(v, Mapping):
+                walk(v, key, origin)
+
+    walk(defaults, "", ("defaults",))
+    walk(trial, "", ("trials", index))
+    for k, _ in sets:
+        out[k] = ("--set", k)
+    return out
+
+
+def _origin_of(loc: tuple, origins: Mapping[str, tuple]) -> tuple:
+    """The origin of error location ``loc``: a ``--set`` on it or below it, else the
+    deepest recorded key path that contains it, else the fallback ``origins[""]``."""
+    dotted = ".".join(str(p) for p in loc)
+    for key, origin in origins.items():
+        if origin[:1] == ("--set",) and (
+            dotted == key or dotted.startswith(key + ".") or key.startswith(dotted + ".")
+        ):
+            return origin
+    parts = [str(p) for p in loc]
+    for n in range(len(parts), 0, -1):
+        hit = origins.get(".".join(parts[:n]))
+        if hit is not None:
+            return hit
+    return origins.get("", ())
+
+
+def _at(lines: Mapping[tuple, int], path: tuple) -> str:
+    """`` (line N)`` for a key path when the YAML gave one, else ``""``."""
+    return f" (line {lines[path]})" if path in lines else ""
 
 
 def _validate_log_trial(
@@ -537,25 +622,31 @@ def load_experiment(path: Path, overrides: list[str] | None = None) -> Experimen
     data, lines = load_yaml(path)
     file = str(path)
     if not isinstance(data, dict):
-        raise ConfigError(f"{file}: expected a mapping with 'experiment' and 'trials' at top level")
+        got = "an empty document" if data is None else f"a {type(data).__name__}"
+        raise ConfigError(
+            f"{file}: top level (line 1): expected a mapping with 'experiment' and 'trials', "
+            f"got {got}"
+        )
     for k in data:
         if k not in _TOP_KEYS:
-            line = lines.get((k,))
             raise ConfigError(
-                f"{file}: {k} (line {line}): unknown key; expected one of {sorted(_TOP_KEYS)}"
+                f"{file}: {k}{_at(lines, (k,))}: unknown key; expected one of {sorted(_TOP_KEYS)}"
             )
     name = data.get("experiment")
     if not isinstance(name, str) or not name or "/" in name:
+        got = "missing" if "experiment" not in data else f"got {name!r}"
         raise ConfigError(
-            f"{file}: experiment (line {lines.get(('experiment',))}): expected a non-empty name"
+            f"{file}: experiment{_at(lines, ('experiment',))}: expected a non-empty name "
+            f"without '/' ({got})"
         )
     defaults = data.get("defaults") or {}
     if not isinstance(defaults, dict):
-        raise ConfigError(f"{file}: defaults (line {lines.get(('defaults',))}): expected a mapping")
+        raise ConfigError(f"{file}: defaults{_at(lines, ('defaults',))}: expected a mapping")
     trials_raw = data.get("trials")
     if not isinstance(trials_raw, list) or not trials_raw:
+        got = "missing" if "trials" not in data else f"got {trials_raw!r}"[:80]
         raise ConfigError(
-            f"{file}: trials (line {lines.get(('trials',))}): expected a non-empty list"
+            f"{file}: trials{_at(lines, ('trials',))}: expected a non-empty list ({got})"
         )
     sets = parse_overrides(overrides or [])
     trials: list[TrialConfig] = []
@@ -566,7 +657,7 @@ def load_experiment(path: Path, overrides: list[str] | None = None) -> Experimen
                 f"{file}: trials[{i}] (line {lines.get(('trials', i))}): expected a mapping"
             )
         merged = _deep_merge(defaults, t)
-        origin = {k: ("defaults", ) for k in defaults}
+        origin = {k: ("defaults",) for k in defaults}
         origin.update({k: ("trials", i) for k in t})
         for k, v in sets:
             _set_path(merged, k, v)
@@ -575,7 +666,10 @@ def load_experiment(path: Path, overrides: list[str] | None = None) -> Experimen
         if merged.get("source") == "log":
             trial = _validate_log_trial(merged, path, lines, origin)
         else:
-            trial = validate_trial(merged, file=file, lines=lines, override_keys=origin)
+            trial = validate_trial(
+                merged, file=file, lines=lines, override_keys=origin,
+                key_origins=_key_origins(defaults, t, i, sets),
+            )  # fmt: skip
         if trial.name in names:
             raise ConfigError(
                 f"{file}: trials[{i}].name (line {lines.get(('trials', i, 'name'))}): "
