@@ -281,6 +281,21 @@ class MetricsConfig(_Model):
     chatter_skip: NonNeg = 1.0
 
 
+class FaultsConfig(_Model):
+    """Communication faults between the robot's control unit and the PC (paper, Sec. 1).
+
+    At each sample a fault starts with probability ``rate`` (when none is active) and lasts
+    ``hold_samples`` samples. ``measurement``: the controller sees the last good measurement
+    (stale q, dq). ``command``: the plant keeps the last delivered u (stale command).
+    Faults are drawn from their own generator, ``seed``, so they do not move the noise.
+    """
+
+    rate: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
+    hold_samples: Annotated[int, Field(ge=1)] = 10
+    target: Literal["measurement", "command"] = "measurement"
+    seed: int = 12345
+
+
 class TrialConfig(_Model):
     name: str = Field(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f]+$")
     source: Literal["sim"] = "sim"
@@ -291,6 +306,7 @@ class TrialConfig(_Model):
     saturation: SaturationConfig = SaturationConfig()
     timing: TimingConfig = TimingConfig()
     metrics: MetricsConfig = MetricsConfig()
+    faults: FaultsConfig = FaultsConfig()
 
     def config_hash(self) -> str:
         """SHA-256 of the canonical JSON of the resolved trial config (first 16 hex)."""

@@ -132,6 +132,27 @@ def _measure(
     return qm, dqm
 
 
+def fault_mask(cfg: TrialConfig, n: int) -> np.ndarray:
+    """Boolean (n,) array: True where sample k is hit by a communication fault.
+
+    A fault starts with probability ``faults.rate`` at a sample with no active fault and
+    covers ``hold_samples`` samples. Sample 0 is never faulty (nothing to hold yet).
+    """
+    f = cfg.faults
+    mask = np.zeros(n, dtype=bool)
+    if f.rate <= 0.0:
+        return mask
+    draws = np.random.default_rng(f.seed).random(n)
+    k = 1
+    while k < n:
+        if draws[k] < f.rate:
+            mask[k : k + f.hold_samples] = True
+            k += f.hold_samples
+        else:
+            k += 1
+    return mask
+
+
 def simulate(cfg: TrialConfig, progress=None) -> SimResult:
     """Run one simulated trial of ``cfg`` and return its :class:`SimResult`.
 
@@ -159,12 +180,22 @@ def simulate(cfg: TrialConfig, progress=None) -> SimResult:
     dq = dq_ref[0] + np.asarray(cfg.trajectory.initial_velocity_error)
     status, when, reason, fallbacks = "ok", None, None, 0
     last = n
+    faulty = fault_mask(cfg, n)
+    stale_meas = cfg.faults.target == "measurement"
+    qm, dqm = q, dq
+    u_sent = np.zeros(2)
     for k in range(n):
-        qm, dqm = _measure(q, dq, cfg, rng)
+        if faulty[k] and stale_meas:
+            pass  # the controller keeps the last measurement it received
+        else:
+            qm, dqm = _measure(q, dq, cfg, rng)
         e = qm - q_ref[k]
         de = dqm - dq_ref[k]
         co = ctrl.step(qm, dqm, ddq_ref[k], e, de, ts)
         u = co.u if u_max is None else np.clip(co.u, -u_max, u_max)
+        if faulty[k] and not stale_meas:
+            u = u_sent  # the command is lost: the drive keeps the last one it received
+        u_sent = u
         fallbacks += int(co.loop_fallback)
         out["q"][k], out["dq"][k], out["e"][k] = q, dq, e
         out["r"][k], out["u"][k], out["dh"][k] = de + alpha * e, u, co.delta_hat
