@@ -1,0 +1,932 @@
+"""Fast closed loop: the equations of :func:`scararepro.sim.simulate`, compiled with numba.
+
+This module is a second implementation of the reference loop (``sim.simulate`` with
+``controllers.SMC`` and its ``NoObserver`` / ``GRNNObserver`` / ``MLPObserver``), written
+as scalar code in one ``@njit(cache=True)`` kernel. Everything that is not the per-sample
+recursion is done in Python with the reference's own code and passed in as arrays:
+
+* the reference trajectory (``trajectories.reference``) on the sample grid;
+* the observer's structure (GRNN centres, origins, scales; MLP initial weights) taken
+  from the reference classes' ``__post_init__`` (an ``SMC`` is built and read);
+* the measurement noise, drawn with ``numpy.random.default_rng(seed)`` as a
+  ``(K + 1, 4)`` array, the same stream the reference draws one ``standard_normal(4)``
+  per sample from.
+
+The contract is ``tests/test_engine.py``: IAE equal to the reference's to 1e-12 relative
+and series to ~1e-10 absolute, for every controller, saturation and loop option. The two
+implementations differ only in floating-point summation order (numpy's matmul / einsum
+/ BLAS versus plain loops), i.e. at the 1e-16 level per operation.
+
+Any option the kernel does not implement (a user-registered saturation, an observer
+class other than the three, a config key added after this module that is not at its
+default) raises :class:`EngineUnsupported`; :func:`run` with ``engine="auto"`` then falls
+back to the reference.
+
+Memory: a single trial holds its series, ``(K + 1) x 14`` float64 plus the reference
+``(K + 1) x 7``: a 50 s trial at 1 kHz is 50 001 x 21 x 8 B = 8.4 MB (about 12 MB with the
+noise array and the :class:`~scararepro.sim.SimResult` copies). :func:`simulate_batch`
+bounds its working memory by ``chunk_bytes``, see there.
+
+Examples
+--------
+>>> from scararepro.config import TrialConfig
+>>> cfg = TrialConfig(name="demo", timing={"T": 0.05})
+>>> res = simulate(cfg)
+>>> res.status, res.e.shape
+('ok', (51, 2))
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from scararepro import controllers as ctl
+from scararepro import metrics as metrics_mod
+from scararepro import saturation as satmod
+from scararepro.config import TrialConfig
+from scararepro.sim import SimResult, n_samples, plant_params
+from scararepro.trajectories import reference, reference_range
+
+ENGINES = ("auto", "reference", "numba")
+
+
+class EngineUnsupported(Exception):
+    """The compiled engine cannot run this config; ``str()`` says which option."""
+
+
+# ----------------------------------------------------------------------------- slots
+# Float parameters of one trial (array ``fp``).
+F_TS = 0  # sample time Ts [s]
+F_H = 1  # RK4 step Ts / substeps [s]
+F_ALPHA = 2  # alpha_1, alpha_2 (2 slots) [1/s]
+F_XI = 4  # xi_1, xi_2 (2 slots)
+F_B1 = 6
+F_B2 = 7
+F_B3 = 8
+F_B4 = 9
+F_TCHANGE = 10  # payload change time [s] (inf: none)
+F_UMAX = 11  # actuator limit (used when I_UMAX)
+F_DQMAX = 12  # divergence bound on |dq_i| [rad/s]
+F_QSTD = 13  # noise std [rad]
+F_DQSTD = 14  # noise std [rad/s]
+F_QSTEP = 15  # quantisation [rad]
+F_DQSTEP = 16  # quantisation [rad/s]
+F_SPREAD = 17  # GRNN spread [grid spacings]
+F_HGAIN = 18  # MLP hidden-layer gain
+F_Q0 = 19  # initial q (2 slots) [rad]
+F_DQ0 = 21  # initial dq (2 slots) [rad/s]
+F_INOFF = 23  # observer input offset (4): GRNN origin / MLP mid
+F_INSCALE = 27  # observer input scale (4): GRNN spacing / MLP half-range
+F_CHIOFF = 31  # GRNN chi origin (2)
+F_CHISCALE = 33  # GRNN chi spacing (2)
+F_DETMIN = 35  # controllers.LOOP_DET_MIN (passed at run time, not frozen in the cache)
+F_FSCALE = 36  # MLP feature scale (MLPObserver.feature_scale)
+NF = 37
+
+# Integer parameters (array ``ip``).
+I_K = 0  # K = round(T / Ts)
+I_SUB = 1  # RK4 substeps per sample
+I_OBS = 2  # 0 none, 1 GRNN, 2 MLP
+I_SAT = 3  # saturation of the law: 0 sat, 1 tanh, 2 sin_atan
+I_ASAT = 4  # saturation of the adaptation signal (same codes)
+I_LAW = 5  # 0 paper, 1 textbook
+I_LOOP = 6  # 0 solve, 1 previous
+I_DIAG = 7  # GRNN input_coupling diagonal
+I_NOISE = 8  # noise enabled (the noise array has K + 1 rows)
+I_UMAX = 9  # u_max enabled
+NI = 10
+
+# Rows of the parameter matrix ``arm`` (3 x 11): controller model, plant before, after.
+ARM_FIELDS = ("a", "b", "d", "c11", "c12", "c21", "v1", "v2", "fc1", "fc2", "coulomb_width")
+
+#: Series columns written by the kernel, in order.
+KERNEL_COLUMNS = (
+    "q1", "q2", "dq1", "dq2", "e1", "e2", "r1", "r2", "u1", "u2",
+    "delta_hat1", "delta_hat2", "w_norm_a", "w_norm_b",
+)  # fmt: skip
+NCOL = len(KERNEL_COLUMNS)
+
+#: Status codes of the kernel.
+OK, NONFINITE_U, NONFINITE_STATE, DQ_MAX = 0, 1, 2, 3
+
+_SAT_CODES = {"sat": 0, "tanh": 1, "sin_atan": 2}
+_SAT_FUNCS = {"sat": satmod.sat, "tanh": np.tanh, "sin_atan": satmod.sin_atan}
+
+#: Config keys whose effect the kernel implements (a key path, or a subtree's root).
+#: A key added to the schema later runs here only while it has its default value.
+KNOWN_KEYS = frozenset(
+    {
+        "name", "notes", "source", "metrics.chatter_window", "metrics.units",
+        "controller.adaptation_signal", "controller.gains.alpha", "controller.gains.b1",
+        "controller.gains.b2", "controller.gains.b3", "controller.gains.b4",
+        "controller.gains.xi", "controller.grnn.chi_points", "controller.grnn.input_coupling",
+        "controller.grnn.margin", "controller.grnn.points", "controller.grnn.spread",
+        "controller.kind", "controller.law_form", "controller.loop", "controller.mlp.hidden",
+        "controller.mlp.hidden_gain", "controller.mlp.init_scale", "controller.mlp.seed",
+        "controller.mlp.feature_scaling", "metrics.chatter_skip",
+        "controller.model_coriolis", "plant.coriolis", "plant.dq_max",
+        "plant.friction.coulomb_scale", "plant.friction.coulomb_width",
+        "plant.friction.viscous_scale", "plant.inertia_scale", "plant.link_lengths",
+        "plant.noise.dq_std", "plant.noise.q_std", "plant.payload.change",
+        "plant.payload.mass", "plant.quantisation.dq_step", "plant.quantisation.q_step",
+        "plant.u_max", "saturation.kind", "timing.T", "timing.Ts", "timing.seed",
+        "timing.substeps", "trajectory.amplitude", "trajectory.centre", "trajectory.elbow",
+        "trajectory.initial_error", "trajectory.initial_velocity_error",
+        "trajectory.link_lengths", "trajectory.omega", "trajectory.phase",
+        "trajectory.smooth_start", "trajectory.space",
+    }
+)  # fmt: skip
+
+
+# ----------------------------------------------------------------------------- kernel
+@njit(cache=True)
+def _sat(code, x):
+    """Saturation by code: 0 ``clip(x, -1, 1)``, 1 ``tanh``, 2 ``x / hypot(1, x)``."""
+    if code == 0:
+        if x > 1.0:
+            return 1.0
+        if x < -1.0:
+            return -1.0
+        return x
+    if code == 1:
+        return math.tanh(x)
+    if math.isinf(x):
+        return 1.0 if x > 0.0 else -1.0
+    return x / math.hypot(1.0, x)
+
+
+@njit(cache=True)
+def _pw_block(a, lo, n):
+    """numpy's pairwise-sum leaf for ``n <= 128`` (8 accumulators), exact order."""
+    if n < 8:
+        res = 0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - (n % 8):
+        j = lo + i
+        r0 += a[j]
+        r1 += a[j + 1]
+        r2 += a[j + 2]
+        r3 += a[j + 3]
+        r4 += a[j + 4]
+        r5 += a[j + 5]
+        r6 += a[j + 6]
+        r7 += a[j + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def _pairwise_sum(a, lo, n):
+    """``a[lo:lo + n].sum()`` in numpy's exact pairwise order (8 accumulators, block 128).
+
+    The recursion ``sum(left n2) + sum(rest)``, ``n2 = n // 2 - (n // 2) % 8``, runs on an
+    explicit stack (numba's on-disk cache of recursive functions is not reliable).
+    """
+    if n <= 128:
+        return _pw_block(a, lo, n)
+    st_lo = np.empty(192, dtype=np.int64)
+    st_n = np.empty(192, dtype=np.int64)  # -1 marks "add the top two values"
+    vals = np.empty(96)
+    sp = 0
+    nv = 0
+    st_lo[0] = lo
+    st_n[0] = n
+    sp = 1
+    while sp > 0:
+        sp -= 1
+        clo = st_lo[sp]
+        cn = st_n[sp]
+        if cn < 0:
+            vals[nv - 2] = vals[nv - 2] + vals[nv - 1]
+            nv -= 1
+        elif cn <= 128:
+            vals[nv] = _pw_block(a, clo, cn)
+            nv += 1
+        else:
+            n2 = cn // 2
+            n2 -= n2 % 8
+            st_n[sp] = -1
+            st_lo[sp + 1] = clo + n2
+            st_n[sp + 1] = cn - n2
+            st_lo[sp + 2] = clo
+            st_n[sp + 2] = n2
+            sp += 3
+    return vals[0]
+
+
+@njit(cache=True)
+def _norm_gauss(x, cen, spread, out):
+    """Normalised Gaussians of the scaled input ``x`` at ``cen`` into ``out`` (eq. 19)."""
+    n, dim = cen.shape
+    den = 2.0 * spread * spread
+    zmax = -np.inf
+    for k in range(n):
+        d = cen[k, 0] - x[0]
+        d2 = d * d
+        for j in range(1, dim):
+            d = cen[k, j] - x[j]
+            d2 += d * d
+        z = -d2 / den
+        out[k] = z
+        if z > zmax:
+            zmax = z
+    for k in range(n):
+        out[k] = math.exp(out[k] - zmax)
+    s = _pairwise_sum(out, 0, n)
+    for k in range(n):
+        out[k] = out[k] / s
+
+
+@njit(cache=True)
+def _sign(x):
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return x  # 0.0, -0.0 or nan, as numpy.sign
+
+
+@njit(cache=True)
+def _bias(q1, dq0, dq1, p):
+    """``N(q, dq) = C(q, dq) dq + f(dq)`` for parameter row ``p`` (model.bias)."""
+    s2 = math.sin(q1)
+    c00 = p[3] * s2 * dq1
+    c01 = p[4] * s2 * (dq0 + dq1)
+    c10 = p[5] * s2 * dq0
+    w = p[10]
+    if w > 0.0:
+        g0 = math.tanh(dq0 / w)
+        g1 = math.tanh(dq1 / w)
+    else:
+        g0 = _sign(dq0)
+        g1 = _sign(dq1)
+    n0 = (c00 * dq0 + c01 * dq1) + (p[6] * dq0 + p[8] * g0)
+    n1 = (c10 * dq0 + 0.0 * dq1) + (p[7] * dq1 + p[9] * g1)
+    return n0, n1
+
+
+@njit(cache=True)
+def _mass(q1, p):
+    c2 = math.cos(q1)
+    return p[0] + 2.0 * p[1] * c2, p[2] + p[1] * c2, p[2]
+
+
+@njit(cache=True)
+def _fdyn(q0, q1, dq0, dq1, u0, u1, p):
+    """``ddq = M(q)^-1 (u - N(q, dq))`` (model.forward_dynamics)."""
+    m00, m01, m11 = _mass(q1, p)
+    n0, n1 = _bias(q1, dq0, dq1, p)
+    r0 = u0 - n0
+    r1 = u1 - n1
+    det = m00 * m11 - m01 * m01
+    return (m11 * r0 - m01 * r1) / det, (-m01 * r0 + m00 * r1) / det
+
+
+@njit(cache=True)
+def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, cen, chi_cen, w1_0, c_0, ser, dec, eu):
+    """One trial. Writes series rows ``k % dec == 0`` into ``ser`` (if ``dec > 0``) and
+    ``(e1, e2, u1, u2)`` of every sample into ``eu`` (if it has rows).
+
+    Returns ``(code, last, fallbacks, dq_abs_max)``: ``last`` samples were recorded.
+    """
+    kk = ip[I_K]
+    sub = ip[I_SUB]
+    kind = ip[I_OBS]
+    satc = ip[I_SAT]
+    asatc = ip[I_ASAT]
+    textbook = ip[I_LAW] == 1
+    solve = ip[I_LOOP] == 0
+    diag = ip[I_DIAG] == 1
+    noisy = ip[I_NOISE] == 1
+    clip = ip[I_UMAX] == 1
+    ts = fp[F_TS]
+    h = fp[F_H]
+    al0, al1 = fp[F_ALPHA], fp[F_ALPHA + 1]
+    xi0, xi1 = fp[F_XI], fp[F_XI + 1]
+    b1, b2, b3, b4 = fp[F_B1], fp[F_B2], fp[F_B3], fp[F_B4]
+    t_change = fp[F_TCHANGE]
+    umax = fp[F_UMAX]
+    dq_max = fp[F_DQMAX]
+    q_std, dq_std = fp[F_QSTD], fp[F_DQSTD]
+    q_step, dq_step = fp[F_QSTEP], fp[F_DQSTEP]
+    spread = fp[F_SPREAD]
+    hgain = fp[F_HGAIN]
+    detmin = fp[F_DETMIN]
+    fscale = fp[F_FSCALE]
+    model = arm[0]
+    if kind == 1:
+        na = cen.shape[0]
+        nb = chi_cen.shape[0]
+    elif kind == 2:
+        na = w1_0.shape[0]
+        nb = na
+    else:
+        na = 0
+        nb = 0
+    wa = np.zeros((na, 2))
+    wb = np.zeros((nb, 2, 2))
+    psi = np.empty(na)
+    chi = np.empty(nb)
+    w1 = w1_0.copy()
+    cb = c_0.copy()
+    x = np.empty(4)
+    xc = np.empty(2)
+    dh = np.empty(na)
+    hq = 0.5 * h
+    h6 = h / 6.0
+    g3 = ts * b3
+    g4 = ts * b4
+    gh = ts * hgain
+
+    q0, q1 = fp[F_Q0], fp[F_Q0 + 1]
+    dq0, dq1 = fp[F_DQ0], fp[F_DQ0 + 1]
+    up0 = 0.0
+    up1 = 0.0
+    code = OK
+    last = kk + 1
+    fallbacks = 0
+    dqv = 0.0
+    write_eu = eu.shape[0] > 0
+    for k in range(kk + 1):
+        # 1. measurement
+        qm0, qm1, dqm0, dqm1 = q0, q1, dq0, dq1
+        if noisy:
+            qm0 = qm0 + q_std * noise[k, 0]
+            qm1 = qm1 + q_std * noise[k, 1]
+            dqm0 = dqm0 + dq_std * noise[k, 2]
+            dqm1 = dqm1 + dq_std * noise[k, 3]
+        if q_step > 0.0:
+            qm0 = np.rint(qm0 / q_step) * q_step
+            qm1 = np.rint(qm1 / q_step) * q_step
+        if dq_step > 0.0:
+            dqm0 = np.rint(dqm0 / dq_step) * dq_step
+            dqm1 = np.rint(dqm1 / dq_step) * dq_step
+        # 2. errors (eqs. 5-6)
+        e0 = qm0 - qr[k, 0]
+        e1 = qm1 - qr[k, 1]
+        de0 = dqm0 - dqr[k, 0]
+        de1 = dqm1 - dqr[k, 1]
+        r0 = de0 + al0 * e0
+        r1 = de1 + al1 * e1
+        # 3. control law (eq. 13)
+        acc0 = ddqr[k, 0] - b1 * _sat(satc, b2 * r0) - xi0 * _sign(r0)
+        acc1 = ddqr[k, 1] - b1 * _sat(satc, b2 * r1) - xi1 * _sign(r1)
+        if textbook:
+            acc0 = acc0 - al0 * de0
+            acc1 = acc1 - al1 * de1
+        m00, m01, m11 = _mass(qm1, model)
+        n0, n1 = _bias(qm1, dqm0, dqm1, model)
+        v0 = n0 + (m00 * acc0 + m01 * acc1)
+        v1 = n1 + (m01 * acc0 + m11 * acc1)
+        # observer terms delta^ = a + B u
+        a0 = 0.0
+        a1 = 0.0
+        bb00 = 0.0
+        bb01 = 0.0
+        bb10 = 0.0
+        bb11 = 0.0
+        if kind == 1:
+            x[0] = (qm0 - fp[F_INOFF]) / fp[F_INSCALE]
+            x[1] = (qm1 - fp[F_INOFF + 1]) / fp[F_INSCALE + 1]
+            x[2] = (dqm0 - fp[F_INOFF + 2]) / fp[F_INSCALE + 2]
+            x[3] = (dqm1 - fp[F_INOFF + 3]) / fp[F_INSCALE + 3]
+            xc[0] = (qm0 - fp[F_CHIOFF]) / fp[F_CHISCALE]
+            xc[1] = (qm1 - fp[F_CHIOFF + 1]) / fp[F_CHISCALE + 1]
+            _norm_gauss(x, cen, spread, psi)
+            _norm_gauss(xc, chi_cen, spread, chi)
+        elif kind == 2:
+            x[0] = (qm0 - fp[F_INOFF]) / fp[F_INSCALE]
+            x[1] = (qm1 - fp[F_INOFF + 1]) / fp[F_INSCALE + 1]
+            x[2] = (dqm0 - fp[F_INOFF + 2]) / fp[F_INSCALE + 2]
+            x[3] = (dqm1 - fp[F_INOFF + 3]) / fp[F_INSCALE + 3]
+            for j in range(na):
+                pre = w1[j, 0] * x[0] + w1[j, 1] * x[1] + w1[j, 2] * x[2] + w1[j, 3] * x[3]
+                psi[j] = math.tanh(pre + cb[j]) * fscale
+                chi[j] = psi[j]
+        for j in range(na):
+            a0 += wa[j, 0] * psi[j]
+            a1 += wa[j, 1] * psi[j]
+        for j in range(nb):
+            c = chi[j]
+            bb00 += c * wb[j, 0, 0]
+            bb01 += c * wb[j, 0, 1]
+            bb10 += c * wb[j, 1, 0]
+            bb11 += c * wb[j, 1, 1]
+        if diag and kind == 1:
+            bb01 = 0.0
+            bb10 = 0.0
+        # the algebraic loop u <-> delta^
+        fallback = not solve
+        u0 = u1 = dh0 = dh1 = 0.0
+        if solve:
+            k00 = 1.0 + (m00 * bb00 + m01 * bb10)
+            k01 = 0.0 + (m00 * bb01 + m01 * bb11)
+            k10 = 0.0 + (m01 * bb00 + m11 * bb10)
+            k11 = 1.0 + (m01 * bb01 + m11 * bb11)
+            det = k00 * k11 - k01 * k10
+            if abs(det) >= detmin:
+                rh0 = v0 - (m00 * a0 + m01 * a1)
+                rh1 = v1 - (m01 * a0 + m11 * a1)
+                u0 = (k11 * rh0 - k01 * rh1) / det
+                u1 = (-k10 * rh0 + k00 * rh1) / det
+                dh0 = a0 + (bb00 * u0 + bb01 * u1)
+                dh1 = a1 + (bb10 * u0 + bb11 * u1)
+            else:
+                fallback = True
+                fallbacks += 1
+        if fallback:
+            dh0 = a0 + (bb00 * up0 + bb01 * up1)
+            dh1 = a1 + (bb10 * up0 + bb11 * up1)
+            u0 = v0 - (m00 * dh0 + m01 * dh1)
+            u1 = v1 - (m01 * dh0 + m11 * dh1)
+        # adaptation (eqs. 29-30, forward Euler), with the unclipped u
+        s0 = _sat(asatc, b2 * r0)
+        s1 = _sat(asatc, b2 * r1)
+        if kind == 2:
+            for j in range(na):
+                dh[j] = (wa[j, 0] * s0 + wa[j, 1] * s1) + (
+                    wb[j, 0, 0] * s0 * u0
+                    + wb[j, 0, 1] * s0 * u1
+                    + wb[j, 1, 0] * s1 * u0
+                    + wb[j, 1, 1] * s1 * u1
+                )
+        for j in range(na):
+            wa[j, 0] += g3 * (psi[j] * s0)
+            wa[j, 1] += g3 * (psi[j] * s1)
+        for j in range(nb):
+            c = chi[j]
+            wb[j, 0, 0] += g4 * (c * s0 * u0)
+            wb[j, 1, 1] += g4 * (c * s1 * u1)
+            if not (diag and kind == 1):
+                wb[j, 0, 1] += g4 * (c * s0 * u1)
+                wb[j, 1, 0] += g4 * (c * s1 * u0)
+        if kind == 2 and hgain > 0.0:
+            for j in range(na):
+                th = psi[j] / fscale  # the unscaled tanh, as the reference recovers it
+                g = gh * dh[j] * fscale * (1.0 - th * th)
+                for i in range(4):
+                    w1[j, i] += g * x[i]
+                cb[j] += g
+        up0 = u0
+        up1 = u1
+        if clip:
+            if u0 > umax:
+                u0 = umax
+            elif u0 < -umax:
+                u0 = -umax
+            if u1 > umax:
+                u1 = umax
+            elif u1 < -umax:
+                u1 = -umax
+        # 4. record
+        if dec > 0 and k % dec == 0:
+            row = k // dec
+            na2 = 0.0
+            for j in range(na):
+                na2 += wa[j, 0] * wa[j, 0] + wa[j, 1] * wa[j, 1]
+            nb2 = 0.0
+            for j in range(nb):
+                for i in range(2):
+                    nb2 += wb[j, i, 0] * wb[j, i, 0] + wb[j, i, 1] * wb[j, i, 1]
+            ser[row, 0] = q0
+            ser[row, 1] = q1
+            ser[row, 2] = dq0
+            ser[row, 3] = dq1
+            ser[row, 4] = e0
+            ser[row, 5] = e1
+            ser[row, 6] = r0
+            ser[row, 7] = r1
+            ser[row, 8] = u0
+            ser[row, 9] = u1
+            ser[row, 10] = dh0
+            ser[row, 11] = dh1
+            ser[row, 12] = math.sqrt(na2)
+            ser[row, 13] = math.sqrt(nb2)
+        if write_eu:
+            eu[k, 0] = e0
+            eu[k, 1] = e1
+            eu[k, 2] = u0
+            eu[k, 3] = u1
+        if not (math.isfinite(u0) and math.isfinite(u1)):
+            code = NONFINITE_U
+            last = k + 1
+            break
+        if k == kk:
+            break
+        # 5. plant over one sample, zero-order hold, fixed-step RK4
+        p = arm[1] if t[k] < t_change else arm[2]
+        for _ in range(sub):
+            k1v0, k1v1 = _fdyn(q0, q1, dq0, dq1, u0, u1, p)
+            k2q0 = dq0 + hq * k1v0
+            k2q1 = dq1 + hq * k1v1
+            k2v0, k2v1 = _fdyn(q0 + hq * dq0, q1 + hq * dq1, k2q0, k2q1, u0, u1, p)
+            k3q0 = dq0 + hq * k2v0
+            k3q1 = dq1 + hq * k2v1
+            k3v0, k3v1 = _fdyn(q0 + hq * k2q0, q1 + hq * k2q1, k3q0, k3q1, u0, u1, p)
+            k4q0 = dq0 + h * k3v0
+            k4q1 = dq1 + h * k3v1
+            k4v0, k4v1 = _fdyn(q0 + h * k3q0, q1 + h * k3q1, k4q0, k4q1, u0, u1, p)
+            nq0 = q0 + h6 * (((dq0 + 2.0 * k2q0) + 2.0 * k3q0) + k4q0)
+            nq1 = q1 + h6 * (((dq1 + 2.0 * k2q1) + 2.0 * k3q1) + k4q1)
+            dq0 = dq0 + h6 * (((k1v0 + 2.0 * k2v0) + 2.0 * k3v0) + k4v0)
+            dq1 = dq1 + h6 * (((k1v1 + 2.0 * k2v1) + 2.0 * k3v1) + k4v1)
+            q0 = nq0
+            q1 = nq1
+        if not (
+            math.isfinite(q0) and math.isfinite(q1) and math.isfinite(dq0) and math.isfinite(dq1)
+        ):
+            code = NONFINITE_STATE
+            last = k + 1
+            break
+        dqv = max(abs(dq0), abs(dq1))
+        if dqv > dq_max:
+            code = DQ_MAX
+            last = k + 1
+            break
+    return code, last, fallbacks, dqv
+
+
+@njit(cache=True, parallel=True)
+def _run_batch(
+    fp, ip, arm, ref_id, ref_off, t_all, qr_all, dqr_all, ddqr_all, noise_off, noise_all,
+    cen_off, cen_all, chi_off, chi_all, mlp_off, w1_all, c_all, eu_off, eu_all,
+    ser_off, ser_all, dec, status, dqv,
+):  # fmt: skip
+    """Trials ``0 .. B-1`` in parallel; each reads its slices of the packed inputs."""
+    for i in prange(fp.shape[0]):
+        r = ref_id[i]
+        lo, hi = ref_off[r], ref_off[r + 1]
+        code, last, fb, v = _run(
+            fp[i], ip[i], arm[i], t_all[lo:hi], qr_all[lo:hi], dqr_all[lo:hi],
+            ddqr_all[lo:hi], noise_all[noise_off[i]:noise_off[i + 1]],
+            cen_all[cen_off[i]:cen_off[i + 1]], chi_all[chi_off[i]:chi_off[i + 1]],
+            w1_all[mlp_off[i]:mlp_off[i + 1]], c_all[mlp_off[i]:mlp_off[i + 1]],
+            ser_all[ser_off[i]:ser_off[i + 1]], dec, eu_all[eu_off[i]:eu_off[i + 1]],
+        )  # fmt: skip
+        status[i, 0] = code
+        status[i, 1] = last
+        status[i, 2] = fb
+        dqv[i] = v
+
+
+# ----------------------------------------------------------------------------- Python side
+def check_supported(cfg: TrialConfig) -> None:
+    """Raise :class:`EngineUnsupported` if the kernel does not implement ``cfg``."""
+    sat = cfg.saturation.kind
+    if sat not in _SAT_CODES or satmod.SATURATIONS.get(sat) is not _SAT_FUNCS[sat]:
+        raise EngineUnsupported(f"saturation {sat!r} is not one of the compiled {list(_SAT_CODES)}")
+    default = TrialConfig(name=cfg.name).model_dump(mode="json")
+
+    def walk(d: dict, dflt: object, path: tuple[str, ...]) -> None:
+        for k, v in d.items():
+            p = (*path, k)
+            key = ".".join(p)
+            if key in KNOWN_KEYS:
+                continue
+            sub = dflt.get(k) if isinstance(dflt, dict) else None
+            if isinstance(v, dict):
+                walk(v, sub, p)
+            elif v != sub:
+                raise EngineUnsupported(f"config key {key} = {v!r} is not implemented")
+
+    walk(cfg.model_dump(mode="json"), default, ())
+
+
+@dataclass
+class _Prepared:
+    fp: np.ndarray
+    ip: np.ndarray
+    arm: np.ndarray
+    t: np.ndarray
+    q_ref: np.ndarray
+    dq_ref: np.ndarray
+    ddq_ref: np.ndarray
+    noise: np.ndarray
+    cen: np.ndarray
+    chi_cen: np.ndarray
+    w1: np.ndarray
+    c: np.ndarray
+
+
+def _arm_row(p) -> list[float]:
+    return [float(getattr(p, f)) for f in ARM_FIELDS]
+
+
+def _reference_arrays(cfg: TrialConfig) -> tuple[np.ndarray, ...]:
+    k_total = n_samples(cfg)
+    t = np.arange(k_total + 1) * cfg.timing.Ts
+    q_ref, dq_ref, ddq_ref = reference(cfg.trajectory, t)
+    return tuple(np.ascontiguousarray(a, dtype=np.float64) for a in (t, q_ref, dq_ref, ddq_ref))
+
+
+def prepare(cfg: TrialConfig, refs: tuple[np.ndarray, ...] | None = None) -> _Prepared:
+    """Everything the kernel needs for ``cfg``, built with the reference's own code."""
+    check_supported(cfg)
+    c, tm, pc = cfg.controller, cfg.timing, cfg.plant
+    t, q_ref, dq_ref, ddq_ref = refs if refs is not None else _reference_arrays(cfg)
+    k_total = len(t) - 1
+    lo, hi = reference_range(cfg.trajectory, tm.T)
+    smc = ctl.SMC(c, cfg.saturation.kind, lo, hi)
+    obs = smc.observer
+    fp = np.zeros(NF)
+    ip = np.zeros(NI, dtype=np.int64)
+    fp[F_TS] = tm.Ts
+    fp[F_H] = tm.Ts / tm.substeps
+    fp[F_ALPHA : F_ALPHA + 2] = smc.alpha
+    fp[F_XI : F_XI + 2] = smc.xi
+    g = c.gains
+    fp[F_B1], fp[F_B2], fp[F_B3], fp[F_B4] = g.b1, g.b2, g.b3, g.b4
+    pay = pc.payload
+    fp[F_TCHANGE] = pay.change.time if pay.change is not None else np.inf
+    fp[F_UMAX] = pc.u_max if pc.u_max is not None else np.inf
+    fp[F_DQMAX] = pc.dq_max
+    fp[F_QSTD], fp[F_DQSTD] = pc.noise.q_std, pc.noise.dq_std
+    fp[F_QSTEP], fp[F_DQSTEP] = pc.quantisation.q_step, pc.quantisation.dq_step
+    fp[F_Q0 : F_Q0 + 2] = q_ref[0] + np.asarray(cfg.trajectory.initial_error)
+    fp[F_DQ0 : F_DQ0 + 2] = dq_ref[0] + np.asarray(cfg.trajectory.initial_velocity_error)
+    fp[F_DETMIN] = ctl.LOOP_DET_MIN
+    ip[I_K] = k_total
+    ip[I_SUB] = tm.substeps
+    ip[I_SAT] = _SAT_CODES[cfg.saturation.kind]
+    asat = cfg.saturation.kind if c.adaptation_signal == "saturation" else "sin_atan"
+    if smc.adapt_sat is not _SAT_FUNCS[asat]:
+        raise EngineUnsupported("adaptation saturation does not match the compiled ones")
+    ip[I_ASAT] = _SAT_CODES[asat]
+    ip[I_LAW] = {"paper": 0, "textbook": 1}[c.law_form]
+    ip[I_LOOP] = {"solve": 0, "previous": 1}[c.loop]
+    ip[I_UMAX] = int(pc.u_max is not None)
+    noisy = pc.noise.q_std > 0.0 or pc.noise.dq_std > 0.0
+    ip[I_NOISE] = int(noisy)
+    noise = (
+        np.random.default_rng(tm.seed).standard_normal((k_total + 1, 4))
+        if noisy
+        else np.zeros((0, 4))
+    )
+    cen = np.zeros((0, 4))
+    chi_cen = np.zeros((0, 2))
+    w1 = np.zeros((0, 4))
+    cb = np.zeros(0)
+    if type(obs) is ctl.NoObserver:
+        ip[I_OBS] = 0
+    elif type(obs) is ctl.GRNNObserver:
+        ip[I_OBS] = 1
+        ip[I_DIAG] = int(obs.cfg.input_coupling == "diagonal")
+        fp[F_SPREAD] = obs.cfg.spread
+        fp[F_INOFF : F_INOFF + 4] = obs.origin
+        fp[F_INSCALE : F_INSCALE + 4] = obs.scale
+        fp[F_CHIOFF : F_CHIOFF + 2] = obs.chi_origin
+        fp[F_CHISCALE : F_CHISCALE + 2] = obs.chi_scale
+        cen = np.ascontiguousarray(obs.centres, dtype=np.float64)
+        chi_cen = np.ascontiguousarray(obs.chi_centres, dtype=np.float64)
+    elif type(obs) is ctl.MLPObserver:
+        ip[I_OBS] = 2
+        fp[F_HGAIN] = obs.cfg.hidden_gain
+        fp[F_FSCALE] = obs.feature_scale
+        fp[F_INOFF : F_INOFF + 4] = obs.mid
+        fp[F_INSCALE : F_INSCALE + 4] = obs.half
+        w1 = np.ascontiguousarray(obs.w1, dtype=np.float64)
+        cb = np.ascontiguousarray(obs.c, dtype=np.float64)
+    else:
+        raise EngineUnsupported(f"observer {type(obs).__name__} is not compiled")
+    p_before = plant_params(cfg, pay.mass)
+    p_after = plant_params(cfg, pay.change.mass) if pay.change is not None else p_before
+    arm = np.array([_arm_row(smc.model), _arm_row(p_before), _arm_row(p_after)])
+    return _Prepared(fp, ip, arm, t, q_ref, dq_ref, ddq_ref, noise, cen, chi_cen, w1, cb)
+
+
+def _status(cfg: TrialConfig, t: np.ndarray, code: int, last: int, dqv: float):
+    """``(status, diverged_at, reason)`` with the reference's strings."""
+    if code == OK:
+        return "ok", None, None
+    if code == NONFINITE_U:
+        return "diverged", float(t[last - 1]), "non-finite control u"
+    if code == NONFINITE_STATE:
+        return "diverged", float(t[last]), "non-finite state"
+    dq_max = cfg.plant.dq_max
+    return "diverged", float(t[last]), f"|dq| = {dqv:.3g} rad/s > dq_max = {dq_max:g}"
+
+
+def _result(cfg, pr: _Prepared, ser, code, last, fb, dqv, dec: int = 1) -> SimResult:
+    status, when, reason = _status(cfg, pr.t, code, last, dqv)
+    idx = slice(0, last, dec)
+    rows = len(range(0, last, dec))
+    s = ser[:rows]
+    return SimResult(
+        t=pr.t[idx], q=s[:, 0:2], dq=s[:, 2:4], q_ref=pr.q_ref[idx], dq_ref=pr.dq_ref[idx],
+        e=s[:, 4:6], r=s[:, 6:8], u=s[:, 8:10], delta_hat=s[:, 10:12], w_norms=s[:, 12:14],
+        links=cfg.plant.link_lengths, status=status, diverged_at=when, reason=reason,
+        loop_fallbacks=int(fb), extra={"engine": "numba"} if dec == 1 else
+        {"engine": "numba", "decimate": dec},
+    )  # fmt: skip
+
+
+def simulate(cfg: TrialConfig, progress=None) -> SimResult:
+    """Compiled equivalent of :func:`scararepro.sim.simulate` (same result, ~100x faster).
+
+    Raises :class:`EngineUnsupported` for options the kernel does not implement.
+    ``progress``, if given, is called once as ``progress(K, K)`` at the end.
+    """
+    pr = prepare(cfg)
+    ser = np.empty((len(pr.t), NCOL))
+    code, last, fb, dqv = _run(
+        pr.fp, pr.ip, pr.arm, pr.t, pr.q_ref, pr.dq_ref, pr.ddq_ref, pr.noise, pr.cen,
+        pr.chi_cen, pr.w1, pr.c, ser, 1, np.zeros((0, 4)),
+    )  # fmt: skip
+    if progress is not None:
+        progress(len(pr.t) - 1, len(pr.t) - 1)
+    return _result(cfg, pr, ser, code, last, fb, dqv)
+
+
+_WARM: dict[str, float] = {}
+
+
+def warmup() -> float:
+    """Compile (or load from numba's on-disk cache) the kernels; seconds it took.
+
+    The first call in a fresh checkout compiles (tens of seconds); later processes load
+    the cache in well under a second. Calls after the first in a process return 0.
+    """
+    if "single" in _WARM:
+        return 0.0
+    t0 = time.perf_counter()
+    simulate(TrialConfig(name="warmup", timing={"T": 0.002, "Ts": 0.001}))
+    _WARM["single"] = time.perf_counter() - t0
+    return _WARM["single"]
+
+
+def available(cfg: TrialConfig) -> bool:
+    """Whether the compiled engine can run ``cfg``."""
+    try:
+        check_supported(cfg)
+    except EngineUnsupported:
+        return False
+    return True
+
+
+def run(cfg: TrialConfig, engine: str = "auto", progress=None) -> tuple[SimResult, str]:
+    """Simulate ``cfg`` with ``engine`` (``auto``, ``reference`` or ``numba``).
+
+    ``auto`` uses the compiled engine when :func:`available`, otherwise the reference.
+    Returns the result and the name of the engine used.
+    """
+    if engine not in ENGINES:
+        raise ValueError(f"engine {engine!r}: expected one of {ENGINES}")
+    if engine == "numba" or (engine == "auto" and available(cfg)):
+        return simulate(cfg, progress=progress), "numba"
+    from scararepro.sim import simulate as ref_simulate
+
+    return ref_simulate(cfg, progress=progress), "reference"
+
+
+# ----------------------------------------------------------------------------- batch
+@dataclass
+class BatchResult:
+    """Output of :func:`simulate_batch`, one entry per input config, in input order.
+
+    ``metrics[i]`` has ``status``, ``diverged_at``, ``reason``, ``loop_fallbacks`` and every
+    key of :func:`scararepro.metrics.compute` (computed on the full-resolution ``e``, ``u``).
+    ``series[i]`` is a :class:`~scararepro.sim.SimResult` holding every ``decimate``-th
+    sample (``store="decimated"``), else ``series`` is None.
+    """
+
+    metrics: list[dict]
+    series: list[SimResult] | None
+
+
+def simulate_batch(
+    cfgs: Sequence[TrialConfig],
+    store: str = "metrics",
+    decimate: int = 10,
+    chunk_bytes: int = 64 * 2**20,
+) -> BatchResult:
+    """Run many trials with the compiled loop, in parallel over trials (numba ``prange``).
+
+    Parameters
+    ----------
+    cfgs : trial configs; every one must be supported (else :class:`EngineUnsupported`).
+    store : ``"metrics"`` (scalars only) or ``"decimated"`` (also series, every
+        ``decimate``-th sample, starting at t = 0).
+    decimate : decimation factor of the stored series (>= 1).
+    chunk_bytes : bound on the working memory of one chunk of trials [bytes]. Each trial
+        in flight needs ``(K + 1) x 4 x 8 B`` for the full-resolution ``e, u`` from which
+        the metrics are computed (1.6 MB for 50 s at 1 kHz), plus its noise ``(K + 1) x 4
+        x 8 B`` if noise is on, plus ``7 x 8 B`` per sample of each distinct reference
+        trajectory. Trials run in chunks that fit; at least one trial per chunk. The
+        returned decimated series take ``(K / decimate + 1) x 14 x 8 B`` per trial.
+
+    Returns
+    -------
+    BatchResult
+        Metrics identical to ``metrics.compute`` on the reference's series (to the
+        engine's equivalence tolerance), plus decimated series if asked for.
+
+    Examples
+    --------
+    >>> from scararepro.config import TrialConfig
+    >>> cfgs = [TrialConfig(name=f"b{b1}", controller={"gains": {"b1": b1}},
+    ...                     timing={"T": 0.1}) for b1 in (10.0, 20.0)]
+    >>> out = simulate_batch(cfgs)
+    >>> [m["status"] for m in out.metrics]
+    ['ok', 'ok']
+    """
+    if store not in ("metrics", "decimated"):
+        raise ValueError(f"store {store!r}: expected 'metrics' or 'decimated'")
+    if int(decimate) < 1:
+        raise ValueError(f"decimate {decimate!r}: expected an integer >= 1")
+    dec = int(decimate) if store == "decimated" else 0
+    cfgs = list(cfgs)
+    for c in cfgs:
+        check_supported(c)
+    metrics_out: list[dict | None] = [None] * len(cfgs)
+    series_out: list[SimResult | None] | None = [None] * len(cfgs) if dec else None
+    i = 0
+    while i < len(cfgs):
+        # a chunk: as many trials as fit in chunk_bytes (at least one)
+        used, j = 0, i
+        while j < len(cfgs):
+            n = n_samples(cfgs[j]) + 1
+            noise = cfgs[j].plant.noise
+            need = n * 4 * 8 * (2 if noise.q_std > 0 or noise.dq_std > 0 else 1) + n * 7 * 8
+            if j > i and used + need > chunk_bytes:
+                break
+            used += need
+            j += 1
+        _batch_chunk(cfgs, range(i, j), dec, metrics_out, series_out)
+        i = j
+    return BatchResult(
+        metrics=[m for m in metrics_out if m is not None],
+        series=[s for s in series_out if s is not None] if series_out is not None else None,
+    )
+
+
+def _offsets(sizes: list[int]) -> np.ndarray:
+    return np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+
+
+def _batch_chunk(cfgs, idx: range, dec: int, metrics_out: list, series_out) -> None:
+    refs: dict[tuple, int] = {}
+    ref_arrays: list[tuple[np.ndarray, ...]] = []
+    preps: list[_Prepared] = []
+    ref_id = np.zeros(len(idx), dtype=np.int64)
+    for n, i in enumerate(idx):
+        c = cfgs[i]
+        key = (c.trajectory, c.timing.T, c.timing.Ts)
+        if key not in refs:
+            refs[key] = len(ref_arrays)
+            ref_arrays.append(_reference_arrays(c))
+        ref_id[n] = refs[key]
+        preps.append(prepare(c, ref_arrays[refs[key]]))
+    lens = [len(p.t) for p in preps]
+    rows = [len(range(0, m, dec)) if dec else 0 for m in lens]
+    ref_off = _offsets([len(r[0]) for r in ref_arrays])
+    cat = np.concatenate
+    t_all = cat([r[0] for r in ref_arrays])
+    qr_all, dqr_all, ddqr_all = (cat([r[k] for r in ref_arrays]) for k in (1, 2, 3))
+    eu_off = _offsets(lens)
+    eu_all = np.empty((int(eu_off[-1]), 4))
+    ser_off = _offsets(rows)
+    ser_all = np.empty((int(ser_off[-1]), NCOL))
+    status = np.zeros((len(idx), 3), dtype=np.int64)
+    dqv = np.zeros(len(idx))
+    _run_batch(
+        np.stack([p.fp for p in preps]), np.stack([p.ip for p in preps]),
+        np.stack([p.arm for p in preps]), ref_id, ref_off, t_all, qr_all, dqr_all, ddqr_all,
+        _offsets([len(p.noise) for p in preps]), cat([p.noise for p in preps]),
+        _offsets([len(p.cen) for p in preps]), cat([p.cen for p in preps]),
+        _offsets([len(p.chi_cen) for p in preps]), cat([p.chi_cen for p in preps]),
+        _offsets([len(p.w1) for p in preps]), cat([p.w1 for p in preps]),
+        cat([p.c for p in preps]), eu_off, eu_all, ser_off, ser_all, dec,
+        status, dqv,
+    )  # fmt: skip
+    for n, i in enumerate(idx):
+        c, pr = cfgs[i], preps[n]
+        code, last, fb = (int(v) for v in status[n])
+        eu = eu_all[eu_off[n] : eu_off[n] + last]
+        st, when, reason = _status(c, pr.t, code, last, float(dqv[n]))
+        m = metrics_mod.compute(
+            pr.t[:last], eu[:, 0:2], eu[:, 2:4],
+            units=c.metrics.units, chatter_window=c.metrics.chatter_window,
+            chatter_skip=c.metrics.chatter_skip,
+        )  # fmt: skip
+        metrics_out[i] = {
+            "trial": c.name, "status": st, "diverged_at": when, "reason": reason,
+            "loop_fallbacks": fb, **m,
+        }  # fmt: skip
+        if series_out is not None:
+            ser = ser_all[ser_off[n] : ser_off[n + 1]].copy()
+            series_out[i] = _result(c, pr, ser, code, last, fb, float(dqv[n]), dec)
