@@ -19,6 +19,7 @@ array([0. , 0.2, 0.4, 0.6, 0.8])
 
 from __future__ import annotations
 
+import csv
 import difflib
 import hashlib
 import math
@@ -206,21 +207,19 @@ def _numeric(path: Path, df: pd.DataFrame, row0: int, line0: int | None) -> pd.D
 def _read_csv(path: Path, cols: list[str] | None) -> tuple[pd.DataFrame, int]:
     """Read the needed CSV columns in chunks; returns the frame and the header's line."""
     skip = 0
-    with open(path, encoding="utf-8", errors="replace") as fh:
+    first = ""
+    with open(path, encoding="utf-8", errors="replace", newline="") as fh:
         for line in fh:
             if line.startswith("#"):
                 skip += 1
                 continue
+            first = line
             break
-        else:
-            raise LogError(
-                f"{path}: empty file; expected a header line with columns {', '.join(REQUIRED)}"
-            )
-    try:
-        header = pd.read_csv(path, skiprows=skip, nrows=0)
-    except (pd.errors.EmptyDataError, pd.errors.ParserError, UnicodeDecodeError) as exc:
-        raise LogError(f"{path}: cannot read the CSV header ({exc})") from None
-    names = [str(c).strip() for c in header.columns]
+    if not first.strip():
+        raise LogError(
+            f"{path}: empty file; expected a header line with columns {', '.join(REQUIRED)}"
+        )
+    names = [c.strip() for c in next(csv.reader([first]))]
     if cols is None:
         return pd.DataFrame(columns=names), skip + 1
     idx = [names.index(c) for c in cols]
@@ -343,7 +342,8 @@ def read_log(
         i = int(bad[0]) + 1
         how = "repeats" if d[i - 1] == 0 else "goes back from"
         raise LogError(
-            f"{path}: {where(i)}, column 't': time {how} {t[i - 1]!r} (t = {t[i]!r}); "
+            f"{path}: {where(i)}, column 't': time {how} {float(t[i - 1])!r} "
+            f"(t = {float(t[i])!r}); "
             "expected strictly increasing times"
         )
     if time == "ms":
