@@ -1,0 +1,109 @@
+"""Metrics against closed forms (eq. 48 IAE/ITAE, RMS, max, total variation, chattering)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from scararepro import metrics
+
+A, W, B = 0.3, 2.0 * np.pi, 0.05  # e1 = A sin(W t) [rad], e2 = B t [rad]
+N_HALF = 6  # T = N_HALF half-periods, so the kinks of |sin| fall on grid nodes
+T = N_HALF * np.pi / W
+
+
+def _signal(n_per_half: int):
+    t = np.linspace(0.0, T, N_HALF * n_per_half + 1)
+    e = np.stack([A * np.sin(W * t), B * t], axis=1)
+    return t, e
+
+
+def _closed_forms():
+    # int_0^{n pi / w} |sin w t| dt = 2 n / w;  int_0^{n pi / w} t |sin w t| dt = pi n^2 / w^2
+    iae = 2 * A * N_HALF / W + B * T**2 / 2
+    itae = A * np.pi * N_HALF**2 / W**2 + B * T**3 / 3
+    return iae, itae
+
+
+@pytest.mark.parametrize("n_per_half", [50, 100, 200])
+def test_iae_itae_equal_closed_forms_within_trapezoid_bound(n_per_half):
+    t, e = _signal(n_per_half)
+    h = t[1] - t[0]
+    iae_true, itae_true = _closed_forms()
+    # Composite trapezoid on each smooth piece: |error| <= T h^2 max|f''| / 12.
+    # IAE: f = A|sin Wt| + B t, f'' = -A W^2 |sin| -> max|f''| = A W^2.
+    # ITAE: f = t A|sin Wt| + B t^2, |f''| = |A (2W cos - t W^2 sin) + 2B| <= A (2W + T W^2) + 2B.
+    bound_iae = T * h**2 * A * W**2 / 12
+    bound_itae = T * h**2 * (A * (2 * W + T * W**2) + 2 * B) / 12
+    assert abs(metrics.iae(t, e) - iae_true) <= bound_iae
+    assert abs(metrics.itae(t, e) - itae_true) <= bound_itae
+    out = metrics.compute(t, e, np.zeros_like(e), units="rad")
+    assert out["IAE"] == metrics.iae(t, e) and out["ITAE"] == metrics.itae(t, e)
+
+
+def test_trapezoid_error_converges_as_h_squared():
+    iae_true, itae_true = _closed_forms()
+    err = {}
+    for n in (50, 100):
+        t, e = _signal(n)
+        err[n] = (abs(metrics.iae(t, e) - iae_true), abs(metrics.itae(t, e) - itae_true))
+    for k, name in enumerate(("IAE", "ITAE")):
+        ratio = err[50][k] / err[100][k]
+        assert 3.5 < ratio < 4.5, f"{name} error ratio {ratio:.3f} for h -> h/2, expected 4"
+
+
+def test_deg_units_scale_every_error_metric_by_180_over_pi():
+    t, e = _signal(50)
+    rad = metrics.compute(t, e, np.zeros_like(e), units="rad")
+    deg = metrics.compute(t, e, np.zeros_like(e), units="deg")
+    for k in ("IAE", "ITAE", "IAE_1", "IAE_2", "rms_e1", "rms_e2", "max_abs_e1", "e_norm_max"):
+        assert deg[k] == pytest.approx(rad[k] * 180 / np.pi, rel=1e-12), k
+
+
+def test_rms_max_norm_and_total_variation_of_known_signals():
+    t, e = _signal(100)  # peaks of sin(W t) at t = (k + 1/2) pi / W are grid nodes
+    u = np.stack([4.0 * np.sin(W * t), np.full_like(t, -2.0)], axis=1)
+    out = metrics.compute(t, e, u, units="rad")
+    # rms of A sin over whole half-periods is A / sqrt(2); the trapezoid rule is exact for
+    # sin^2 on a uniform grid over whole periods (an aliasing-free trigonometric sum).
+    assert out["rms_e1"] == pytest.approx(A / np.sqrt(2), rel=1e-12)
+    assert out["rms_e2"] == pytest.approx(B * T / np.sqrt(3), rel=1e-4)  # h^2 error ~ 1e-5
+    assert out["max_abs_e1"] == pytest.approx(A, rel=1e-12)
+    assert out["max_abs_e2"] == pytest.approx(B * T, rel=1e-12)
+    np.testing.assert_allclose(metrics.error_norm(e), np.hypot(e[:, 0], e[:, 1]), rtol=1e-15)
+    assert out["e_norm_max"] == pytest.approx(np.hypot(e[:, 0], e[:, 1]).max())
+    # total variation of U sin over N half-periods = 2 U N (monotone between grid peaks)
+    assert out["tv_u1_per_s"] == pytest.approx(2 * 4.0 * N_HALF / T, rel=1e-12)
+    assert out["tv_u2_per_s"] == 0.0
+    assert out["u1_max_abs"] == pytest.approx(4.0) and out["u2_max_abs"] == 2.0
+    # u^2 integral: 16 T / 2 + 4 T
+    assert out["u_sq_integral"] == pytest.approx(16 * T / 2 + 4 * T, rel=1e-9)
+    assert out["duration"] == pytest.approx(T)
+
+
+def test_chatter_pct_of_clean_and_dithered_sinusoids():
+    ts, f, amp = 1e-3, 1.0, 10.0  # sample time [s], frequency [Hz], amplitude
+    t = np.arange(0, 3001) * ts
+    w = 2 * np.pi * f
+    clean = amp * np.sin(w * t)
+    half = int(round(0.02 / ts)) // 2  # half-width of the chatter_window = 0.02 s average
+    # A centred mean over 2H+1 samples maps sin to D sin with
+    # D = (1/(2H+1)) sum_j cos(w j h) ~ 1 - w^2 h^2 H (H+1) / 6, so the residual is
+    # amp (1 - D): the clean sinusoid's "chattering" is this, about 0.07 %.
+    resid = 100 * (1 - np.mean(np.cos(w * ts * np.arange(-half, half + 1))))
+    dither_amp = 1.5
+    dither = dither_amp * (-1.0) ** np.arange(len(t))  # square wave at the Nyquist rate
+    u = np.stack([clean, clean + dither], axis=1)
+    out = metrics.compute(t, np.zeros_like(u), u, units="rad", chatter_window=0.02)
+    assert out["chatter_pct_u1"] == pytest.approx(resid, rel=0.05)
+    assert out["chatter_pct_u1"] < 0.1
+    # The average of 2H+1 alternating samples is +-dither/(2H+1), so the high-frequency part
+    # is dither (1 - 1/(2H+1)) plus the sinusoid residual; max|u| = amp + dither at a peak.
+    expected = 100 * dither_amp * (1 - 1 / (2 * half + 1)) / (amp + dither_amp)
+    assert out["chatter_pct_u2"] == pytest.approx(expected, abs=resid * 1.5)
+
+
+def test_moving_average_reproduces_linear_signals_at_every_sample():
+    x = np.stack([np.linspace(-3, 5, 101), np.full(101, 2.0)], axis=1)
+    for window in (1, 2, 7, 20, 300):
+        np.testing.assert_allclose(metrics.moving_average(x, window), x, atol=1e-12)

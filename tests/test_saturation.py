@@ -1,0 +1,86 @@
+"""Registry contract of scararepro.saturation: every entry obeys the same properties."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from scararepro import saturation
+from scararepro.saturation import SATURATIONS, register
+
+NAMES = sorted(SATURATIONS)
+finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+
+
+@pytest.mark.parametrize("name", NAMES)
+@settings(max_examples=200, deadline=None)
+@given(x=finite)
+def test_odd_and_bounded(name, x):
+    s = SATURATIONS[name]
+    y = float(s(np.array(x)))
+    assert np.isfinite(y), f"{name}({x!r}) = {y}"
+    assert abs(y) <= 1.0, f"|{name}({x!r})| = {abs(y)} > 1"
+    assert float(s(np.array(-x))) == -y, f"{name} is not odd at {x!r}"
+
+
+@pytest.mark.parametrize("name", NAMES)
+@settings(max_examples=200, deadline=None)
+@given(x=finite, y=finite)
+def test_monotone_non_decreasing(name, x, y):
+    s = SATURATIONS[name]
+    lo, hi = min(x, y), max(x, y)
+    assert float(s(np.array(lo))) <= float(s(np.array(hi)))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_unit_slope_at_zero(name):
+    # central difference: s(h) - s(-h) = 2h s'(0) + O(h^3) for the smooth ones; sat is
+    # exactly linear on |x| <= 1. With h = 1e-6 the truncation error is ~h^2 = 1e-12.
+    s = SATURATIONS[name]
+    h = 1e-6
+    slope = float(s(np.array(h)) - s(np.array(-h))) / (2 * h)
+    assert slope == pytest.approx(1.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_large_and_infinite_inputs(name):
+    s = SATURATIONS[name]
+    x = np.array([1e3, 1e154, 1e155, 1e300, np.finfo(float).max, np.inf])
+    for sign in (1.0, -1.0):
+        y = s(sign * x)
+        assert np.all(np.isfinite(y)), f"{name}: {y}"
+        np.testing.assert_allclose(y, sign, atol=1e-6, err_msg=f"{name} does not tend to +-1")
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_vectorised_shape(name):
+    x = np.linspace(-5, 5, 12).reshape(3, 2, 2)
+    y = SATURATIONS[name](x)
+    assert y.shape == x.shape
+    np.testing.assert_array_equal(y.ravel(), [SATURATIONS[name](np.array(v)) for v in x.ravel()])
+
+
+@settings(max_examples=300, deadline=None)
+@given(x=st.floats(min_value=-1e6, max_value=1e6, allow_nan=False))
+def test_sin_atan_closed_forms(x):
+    # eq. (12): sin(atan x) = x / sqrt(1 + x^2); each form is within a few ulps of the
+    # exact value, so they agree to 1e-15 times the scale |y| (plus a tiny absolute floor).
+    y = float(saturation.sin_atan(np.array(x)))
+    scale = max(abs(y), 1e-300)
+    assert abs(y - x / np.sqrt(1.0 + x * x)) <= 1e-15 * scale + 1e-300
+    assert abs(y - np.sin(np.arctan(x))) <= 1e-15 * scale + 1e-300
+
+
+def test_register_refuses_duplicates_and_adds_new_entries():
+    with pytest.raises(ValueError, match="already registered"):
+        register("tanh", np.tanh)
+    assert SATURATIONS["tanh"] is np.tanh
+    try:
+        register("_test_sat", saturation.sat, "test entry")
+        assert SATURATIONS["_test_sat"] is saturation.sat
+        assert saturation.DESCRIPTIONS["_test_sat"] == "test entry"
+    finally:
+        SATURATIONS.pop("_test_sat", None)
+        saturation.DESCRIPTIONS.pop("_test_sat", None)
