@@ -1,0 +1,95 @@
+"""`scararepro export`: stored trials in the log format, and export -> ingest round trips."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from scararepro import logs
+from scararepro.cli import app
+from scararepro.config import load_experiment
+from scararepro.runner import run_experiment
+
+KINDS = ("smc", "grnn", "mlp")
+
+
+@pytest.fixture(scope="module")
+def sim_run(tmp_path_factory) -> Path:
+    """A 1 s noise-free run of each controller (1001 samples)."""
+    tmp = tmp_path_factory.mktemp("sim")
+    cfg = tmp / "sim.yaml"
+    cfg.write_text(
+        yaml.safe_dump(
+            {
+                "experiment": "sim",
+                "defaults": {"timing": {"T": 1.0, "Ts": 0.001}, "plant": {"payload": {"mass": 1}}},
+                "trials": [{"name": k, "controller": {"kind": k}} for k in KINDS],
+            }
+        )
+    )
+    run_experiment(load_experiment(cfg), tmp / "runs")
+    return tmp / "runs" / "sim"
+
+
+@pytest.mark.parametrize("fmt", ["csv", "parquet"])
+def test_export_then_ingest_gives_identical_metrics(sim_run, tmp_path, fmt):
+    res = CliRunner().invoke(
+        app, ["export", str(sim_run), "--format", fmt, "--out", str(tmp_path / "ex")]
+    )
+    assert res.exit_code == 0, res.output
+    cfg = tmp_path / "ingest.yaml"
+    trials = [
+        {"name": k, "source": "log", "path": f"ex/{k}.{fmt}", "controller": {"kind": k}}
+        for k in KINDS
+    ]
+    cfg.write_text(yaml.safe_dump({"experiment": "ingest", "trials": trials}))
+    res = CliRunner().invoke(app, ["run", str(cfg), "--out", str(tmp_path / "runs")])
+    assert res.exit_code == 0, res.output
+    for k in KINDS:
+        a = json.loads((sim_run / k / "metrics.json").read_text())
+        b = json.loads((tmp_path / "runs" / "ingest" / k / "metrics.json").read_text())
+        assert b["log"]["derived"] == [], "dq columns are exported: nothing is re-derived"
+        # %.17g round-trips float64 exactly and e = q - q_ref is the same subtraction, so
+        # the metrics agree to the last bit; 1e-12 is the brief's bound
+        for key in ("IAE", "ITAE"):
+            assert math.isclose(a[key], b[key], rel_tol=1e-12, abs_tol=0), (k, key)
+        floats = [x for x in a if isinstance(a[x], float) and x not in ("T", "Ts")]
+        assert all(a[x] == b[x] for x in floats), [x for x in floats if a[x] != b[x]]
+        sa = pd.read_parquet(sim_run / k / "series.parquet")
+        sb = pd.read_parquet(tmp_path / "runs" / "ingest" / k / "series.parquet")
+        cols = [c for c in sa.columns if not c.startswith("w_norm")]
+        pd.testing.assert_frame_equal(sa[cols], sb[cols], check_exact=True)
+
+
+def test_exported_csv_layout(sim_run, tmp_path):
+    res = CliRunner().invoke(
+        app, ["export", str(sim_run / "grnn"), "--out", str(tmp_path), "--every", "10"]
+    )
+    assert res.exit_code == 0, res.output
+    path = tmp_path / "grnn.csv"
+    lines = path.read_text().splitlines()
+    assert lines[0].startswith("# scararepro export") and "SIMULATED" in lines[1]
+    head = next(ln for ln in lines if not ln.startswith("#"))
+    assert head.split(",") == list(logs.LOG_COLUMNS)
+    d = logs.read_log(path)
+    assert len(d.t) == 101, "1001 samples, every 10th"
+    assert math.isclose(d.dt, 0.01, rel_tol=1e-12)
+    full = pd.read_parquet(sim_run / "grnn" / "series.parquet")
+    assert (d.q[:, 0] == full["q1"].to_numpy()[::10]).all(), "exact values, not rounded"
+
+
+def test_export_bad_inputs(tmp_path, sim_run):
+    r = CliRunner()
+    res = r.invoke(app, ["export", str(tmp_path / "nothing"), "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "neither an experiment folder" in res.stderr
+    res = r.invoke(app, ["export", str(sim_run), "--format", "xlsx", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "expected csv or parquet" in res.stderr
+    res = r.invoke(app, ["export", str(sim_run), "--every", "0", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "--every 0" in res.stderr
+    assert not list(tmp_path.glob("*.csv")), "nothing written on bad input"
