@@ -20,15 +20,20 @@ from scararepro.model import (
 )
 from scararepro.sim import plant_params, rk4_step
 
-Q_GRID = [np.array([q1, q2]) for q1 in np.linspace(-np.pi, np.pi, 7)
-          for q2 in np.linspace(-np.pi, np.pi, 25)]  # fmt: skip
+Q_GRID = [
+    np.array([q1, q2])
+    for q1 in np.linspace(-np.pi, np.pi, 7)
+    for q2 in np.linspace(-np.pi, np.pi, 25)
+]
 DQ_SET = [np.array(v) for v in ([1.0, 0.0], [0.0, 1.0], [0.7, -1.3], [-2.0, 3.0])]
 
 
 def _plants():
     """Nominal (both Coriolis forms) and true plants with payloads and inertia scale."""
-    out = {"nominal-printed": nominal_params("printed"),
-           "nominal-consistent": nominal_params("consistent")}  # fmt: skip
+    out = {
+        "nominal-printed": nominal_params("printed"),
+        "nominal-consistent": nominal_params("consistent"),
+    }
     for mass in (0.0, 1.0, 5.0):
         cfg = make_trial(plant={"payload": {"mass": mass}, "inertia_scale": 1.3})
         out[f"plant-{mass}kg"] = plant_params(cfg, mass)
@@ -97,14 +102,19 @@ def test_constants_equal_the_papers_eq4(reference_values):
     nm = reference_values["nominal_model"]
     mh, ch, fh = nm["M_hat"], nm["C_hat"], nm["f_hat"]
     pairs = {
-        "M11_CONST": mh["m11"]["const"], "M11_COS": mh["m11"]["cos_q2"],
-        "M12_CONST": mh["m12"]["const"], "M12_COS": mh["m12"]["cos_q2"],
+        "M11_CONST": mh["m11"]["const"],
+        "M11_COS": mh["m11"]["cos_q2"],
+        "M12_CONST": mh["m12"]["const"],
+        "M12_COS": mh["m12"]["cos_q2"],
         "M22_CONST": mh["m22"]["const"],
-        "C11_CONST": ch["c11"]["const"], "C11_SIN": ch["c11"]["sin_q2_dq2"],
-        "C12_SIN": ch["c12"]["sin_q2_times_dq1_plus_dq2"], "C21_SIN": ch["c21"]["sin_q2_dq1"],
+        "C11_CONST": ch["c11"]["const"],
+        "C11_SIN": ch["c11"]["sin_q2_dq2"],
+        "C12_SIN": ch["c12"]["sin_q2_times_dq1_plus_dq2"],
+        "C21_SIN": ch["c21"]["sin_q2_dq1"],
         "C22_CONST": ch["c22"]["const"],
-        "F1_SIGN": fh["f1"]["sign_dq1"], "F2_SIGN": fh["f2"]["sign_dq2"],
-    }  # fmt: skip
+        "F1_SIGN": fh["f1"]["sign_dq1"],
+        "F2_SIGN": fh["f2"]["sign_dq2"],
+    }
     for name, value in pairs.items():
         assert getattr(model, name) == value, f"model.{name} != eq. (4) value {value}"
     # the (a, b, d) form reproduces eq. (4)'s entries, e.g. m11 = a + 2b cos q2
@@ -124,10 +134,14 @@ def test_payload_adds_m_JT_J():
     p1 = with_payload(p0, 2.5, links)
     h = 1e-6
     for q in Q_GRID[::5]:
-        jac = np.stack([(forward_kinematics(q + h * e, links) - forward_kinematics(q - h * e, links))
-                        / (2 * h) for e in np.eye(2)], axis=1)  # fmt: skip
-        np.testing.assert_allclose(mass_matrix(q, p1) - mass_matrix(q, p0), 2.5 * jac.T @ jac,
-                                   atol=1e-8)  # fmt: skip
+        fk = [
+            forward_kinematics(q + h * e, links) - forward_kinematics(q - h * e, links)
+            for e in np.eye(2)
+        ]
+        jac = np.stack(fk, axis=1) / (2 * h)
+        np.testing.assert_allclose(
+            mass_matrix(q, p1) - mass_matrix(q, p0), 2.5 * jac.T @ jac, atol=1e-8
+        )
     assert p1.is_consistent
 
 
@@ -137,8 +151,9 @@ def test_forward_dynamics_solves_the_equation_of_motion():
     for _ in range(50):
         q, dq, u = rng.normal(size=2) * 2, rng.normal(size=2) * 3, rng.normal(size=2) * 10
         ddq = forward_dynamics(q, dq, u, p)
-        np.testing.assert_allclose(mass_matrix(q, p) @ ddq + model.bias(q, dq, p), u,
-                                   rtol=1e-12, atol=1e-12)  # fmt: skip
+        np.testing.assert_allclose(
+            mass_matrix(q, p) @ ddq + model.bias(q, dq, p), u, rtol=1e-12, atol=1e-12
+        )
 
 
 def _energy_drift(p, q0, dq0, h, t_end):
@@ -157,8 +172,10 @@ def test_rk4_conserves_energy_of_the_unforced_frictionless_arm():
     q0, dq0 = np.array([0.3, 1.0]), np.array([2.0, -3.0])
     t_end = 2.0
     # A priori speed bound: E = 0.5 dq^T M dq >= 0.5 lambda_min |dq|^2, so |dq| <= Omega.
-    lam_min = min(np.linalg.eigvalsh(mass_matrix(np.array([0.0, q2]), p)).min()
-                  for q2 in np.linspace(0, np.pi, 181))  # fmt: skip
+    lam_min = min(
+        np.linalg.eigvalsh(mass_matrix(np.array([0.0, q2]), p)).min()
+        for q2 in np.linspace(0, np.pi, 181)
+    )
     omega = np.sqrt(2 * kinetic_energy(q0, dq0, p) / lam_min)  # [rad/s]
     drifts = {h: _energy_drift(p, q0, dq0, h, t_end) for h in (0.02, 0.01)}
     # Convergence order: RK4's global error is O(h^4), so halving h divides it by 2^4 = 16.

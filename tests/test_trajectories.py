@@ -93,8 +93,9 @@ def test_smooth_start_begins_at_rest_at_the_centre(name):
     trj = CASES[name]
     q, dq, ddq = reference(trj, np.array([0.0]))
     if isinstance(trj, CartesianLissajous):
-        np.testing.assert_allclose(forward_kinematics(q[0], trj.link_lengths), trj.centre,
-                                   atol=1e-15)  # fmt: skip
+        np.testing.assert_allclose(
+            forward_kinematics(q[0], trj.link_lengths), trj.centre, atol=1e-15
+        )
     else:
         np.testing.assert_allclose(q[0], trj.centre, atol=0)
     np.testing.assert_allclose(dq[0], 0.0, atol=1e-15)
