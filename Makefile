@@ -35,6 +35,7 @@ reproduce: install ## Run both paper experiments, then build the report (HTML + 
 	$(VENV)/bin/scararepro run configs/paper/exp1-controllers.yaml --out $(RUNS)
 	$(VENV)/bin/scararepro run configs/paper/exp2-saturations.yaml --out $(RUNS)
 	$(VENV)/bin/scararepro report $(RUNS) --out $(REPORTS)
+	$(PY) -m scararepro.check_report $(REPORTS)
 
 bench: install ## Benchmarks: per-step time and throughput, as ratios to the fastest
 	$(PY) benchmarks/run.py

@@ -66,7 +66,7 @@ def report(
 ) -> None:
     """Regenerate Figures 2, 4-13 and Tables 1-2 (HTML, PDF) from RUNS_DIR."""
     try:
-        from scararepro.report import build_report
+        from scararepro.report import PdfUnavailable, build_report
     except ImportError as exc:  # pragma: no cover - the report is part of the package
         fail(f"report is not available ({exc})", 1)
         return
@@ -76,6 +76,9 @@ def report(
         written = build_report(runs_dir, out, pdf=pdf)
     except ResultsError as exc:
         fail(str(exc))
+        return
+    except PdfUnavailable as exc:  # HTML, figures and tables are written
+        fail(f"{exc} (HTML written to {out / 'index.html'})", 1)
         return
     typer.echo(f"report written to {written}")
 
