@@ -317,6 +317,10 @@ def _validate_expanded(
 def _spec_error(file: str, lines: Mapping[tuple, int], exc: ValidationError) -> ConfigError:
     err = exc.errors()[0]
     loc = tuple(err["loc"])
+    msg = err.get("msg", "invalid").removeprefix("Value error, ")
+    part = re.match(r"^(grid|zip|random\.params|seed_keys): (.*)$", msg)
+    if not loc and part:  # a whole-spec check that names its part
+        loc, msg = tuple(part.group(1).split(".")), part.group(2)
     path = ("sweep", *loc)
     line = None
     for n in range(len(path), 0, -1):
@@ -324,7 +328,6 @@ def _spec_error(file: str, lines: Mapping[tuple, int], exc: ValidationError) -> 
             line = lines[path[:n]]
             break
     at = f" (line {line})" if line else ""
-    msg = err.get("msg", "invalid").removeprefix("Value error, ")
     if err.get("type") == "extra_forbidden":
         fields = sorted(SweepSpec.model_fields) if len(loc) == 1 else None
         msg = "unknown key" + (f"; expected one of {fields}" if fields else "")

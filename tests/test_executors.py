@@ -1,0 +1,90 @@
+"""Executors: local processes and Dask give the same table as in-process, bit for bit."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import pandas as pd
+import pytest
+from test_sweep import write_spec
+
+from scararepro.executors import (
+    DaskExecutor,
+    ExecutorError,
+    LocalExecutor,
+    SerialExecutor,
+    make_executor,
+)
+from scararepro.sweep import SWEEP_TABLE, load_sweep, run_sweep
+
+SPEC = {"grid": {"saturation.kind": ["tanh", "sat"]}, "replicates": 2}
+
+
+def table(tmp_path, executor, sub):
+    sw = load_sweep(write_spec(tmp_path / "s.yaml", SPEC))
+    run_sweep(sw, tmp_path / sub, executor=executor, engine="reference")
+    return pd.read_parquet(tmp_path / sub / sw.name / SWEEP_TABLE)
+
+
+@pytest.fixture(scope="module")
+def serial_table(tmp_path_factory):
+    return table(tmp_path_factory.mktemp("serial"), SerialExecutor(), "runs")
+
+
+def test_local_processes_equal_in_process(tmp_path, serial_table):
+    df = table(tmp_path, LocalExecutor(2), "runs")
+    # exact equality of every cell: same code, same seeds, floats pickled losslessly
+    pd.testing.assert_frame_equal(df, serial_table, check_exact=True)
+
+
+def test_dask_local_cluster_equals_in_process(tmp_path, serial_table):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:  # fmt: skip
+        ex = DaskExecutor(cluster.scheduler_address)
+        assert ex.workers == 2
+        df = table(tmp_path, ex, "runs")
+    pd.testing.assert_frame_equal(df, serial_table, check_exact=True)
+
+
+def test_missing_dask_is_one_clear_line(monkeypatch, tmp_path, cli):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import now raises ImportError
+    with pytest.raises(ExecutorError, match=r"pip install 'scararepro\[distributed\]'"):
+        make_executor("dask", address="tcp://127.0.0.1:1")
+    f = write_spec(tmp_path / "s.yaml", SPEC)
+    r = cli("sweep", f, "--executor", "dask", "--address", "tcp://127.0.0.1:1")
+    assert r.exit_code == 2
+    assert r.stderr.startswith("error: --executor dask needs") and r.stderr.count("\n") == 1
+
+
+def test_bad_executor_options(tmp_path, cli):
+    f = write_spec(tmp_path / "s.yaml", SPEC)
+    for args, msg in (
+        (("--executor", "spark"), "--executor 'spark'"),
+        (("--address", "tcp://x:1"), "only used with --executor dask"),
+        (("--workers", "0"), "--workers 0"),
+        (("--engine", "fast"), "--engine 'fast'"),
+    ):
+        r = cli("sweep", f, *args)
+        assert r.exit_code == 2 and msg in r.stderr and "Traceback" not in r.stderr
+
+
+def _die_on_two(x: int) -> int:
+    if x == 2:
+        os._exit(3)  # a worker crash (as a segfault in compiled code would be)
+    return x * 10
+
+
+def test_dead_worker_becomes_an_error_and_the_rest_runs():
+    ex = LocalExecutor(2)
+    done = list(ex.run(_die_on_two, range(8)))
+    ex.close()
+    assert sorted(d.task for d in done) == list(range(8))  # every task reported once
+    ok = {d.task: d.value for d in done if d.error is None}
+    failed = {d.task for d in done if d.error is not None}
+    assert 2 in failed and all("worker process died" in d.error for d in done if d.error)
+    assert all(v == 10 * k for k, v in ok.items())
+    assert len(ok) >= 8 - 2 * 2  # at most the tasks in flight with the crash are lost
