@@ -665,7 +665,7 @@ def load_experiment(path: Path, overrides: list[str] | None = None) -> Experimen
             f"{file}: trials{_at(lines, ('trials',))}: expected a non-empty list ({got})"
         )
     sets = parse_overrides(overrides or [])
-    trials: list[TrialConfig] = []
+    trials: list[AnyTrialConfig] = []
     names: set[str] = set()
     for i, t in enumerate(trials_raw):
         if not isinstance(t, dict):

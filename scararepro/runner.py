@@ -16,6 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
+from typing import Any
 
 from scararepro import __version__
 from scararepro import metrics as metrics_mod
@@ -208,7 +209,7 @@ def run_experiment(
     out_dir: Path,
     *,
     resume: bool = True,
-    on_start: Callable[[int, TrialConfig], None] | None = None,
+    on_start: Callable[[int, Any], None] | None = None,  # TrialConfig | LogTrialConfig
     on_done: Callable[[TrialOutcome], None] | None = None,
     progress=None,
 ) -> list[TrialOutcome]:
