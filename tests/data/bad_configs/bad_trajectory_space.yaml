@@ -1,0 +1,5 @@
+# expect: trials[0].trajectory.space
+experiment: bad
+trials:
+  - name: a
+    trajectory: {space: polar}

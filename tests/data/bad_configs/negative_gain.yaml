@@ -1,0 +1,7 @@
+# expect: trials[0].controller.gains.b1
+experiment: bad
+trials:
+  - name: a
+    controller:
+      gains:
+        b1: -3

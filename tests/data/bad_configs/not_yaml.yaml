@@ -1,0 +1,4 @@
+# expect: line
+experiment: bad
+trials: [ {name: a, controller: {kind: smc}
+  - what: : [

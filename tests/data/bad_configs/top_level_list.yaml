@@ -1,0 +1,3 @@
+# expect: top level
+- experiment: bad
+- trials: []

@@ -1,0 +1,4 @@
+# expect: trials[0]
+experiment: bad
+trials:
+  - just a string

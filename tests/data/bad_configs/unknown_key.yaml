@@ -1,0 +1,6 @@
+# expect: trials[0].controller.gainz
+experiment: bad
+trials:
+  - name: a
+    controller:
+      gainz: {b1: 1}

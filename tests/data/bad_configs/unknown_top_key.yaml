@@ -1,0 +1,4 @@
+# expect: trial
+experiment: bad
+trial:
+  - name: a
