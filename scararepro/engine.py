@@ -49,6 +49,7 @@ from numba import njit, prange
 from scararepro import controllers as ctl
 from scararepro import metrics as metrics_mod
 from scararepro import saturation as satmod
+from scararepro import sim
 from scararepro.config import TrialConfig
 from scararepro.sim import SimResult, n_samples, plant_params
 from scararepro.trajectories import reference, reference_range
@@ -100,7 +101,8 @@ I_LOOP = 6  # 0 solve, 1 previous
 I_DIAG = 7  # GRNN input_coupling diagonal
 I_NOISE = 8  # noise enabled (the noise array has K + 1 rows)
 I_UMAX = 9  # u_max enabled
-NI = 10
+I_STALE = 10  # faults hold the measurement (1) or the command (0)
+NI = 11
 
 # Rows of the parameter matrix ``arm`` (3 x 11): controller model, plant before, after.
 ARM_FIELDS = ("a", "b", "d", "c11", "c12", "c21", "v1", "v2", "fc1", "fc2", "coulomb_width")
@@ -139,7 +141,8 @@ KNOWN_KEYS = frozenset(
         "timing.substeps", "trajectory.amplitude", "trajectory.centre", "trajectory.elbow",
         "trajectory.initial_error", "trajectory.initial_velocity_error",
         "trajectory.link_lengths", "trajectory.omega", "trajectory.phase",
-        "trajectory.smooth_start", "trajectory.space",
+        "trajectory.smooth_start", "trajectory.space", "faults.rate", "faults.hold_samples",
+        "faults.target", "faults.seed",
     }
 )  # fmt: skip
 
@@ -298,9 +301,12 @@ def _fdyn(q0, q1, dq0, dq1, u0, u1, p):
 
 
 @njit(cache=True)
-def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, cen, chi_cen, w1_0, c_0, ser, dec, eu):
+def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, ser, dec, eu):
     """One trial. Writes series rows ``k % dec == 0`` into ``ser`` (if ``dec > 0``) and
     ``(e1, e2, u1, u2)`` of every sample into ``eu`` (if it has rows).
+
+    ``noise`` has a row per measurement taken (the reference draws only then); ``fault``
+    is ``sim.fault_mask`` as int8, or empty when faults are off.
 
     Returns ``(code, last, fallbacks, dq_abs_max)``: ``last`` samples were recorded.
     """
@@ -362,20 +368,29 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, cen, chi_cen, w1_0, c_0, ser, dec
     fallbacks = 0
     dqv = 0.0
     write_eu = eu.shape[0] > 0
+    faults = fault.shape[0] > 0
+    stale_meas = ip[I_STALE] == 1
+    n_meas = 0
+    qm0, qm1, dqm0, dqm1 = q0, q1, dq0, dq1
+    us0 = 0.0
+    us1 = 0.0
     for k in range(kk + 1):
-        # 1. measurement
-        qm0, qm1, dqm0, dqm1 = q0, q1, dq0, dq1
-        if noisy:
-            qm0 = qm0 + q_std * noise[k, 0]
-            qm1 = qm1 + q_std * noise[k, 1]
-            dqm0 = dqm0 + dq_std * noise[k, 2]
-            dqm1 = dqm1 + dq_std * noise[k, 3]
-        if q_step > 0.0:
-            qm0 = np.rint(qm0 / q_step) * q_step
-            qm1 = np.rint(qm1 / q_step) * q_step
-        if dq_step > 0.0:
-            dqm0 = np.rint(dqm0 / dq_step) * dq_step
-            dqm1 = np.rint(dqm1 / dq_step) * dq_step
+        faulty = faults and fault[k] != 0
+        # 1. measurement (a stale-measurement fault keeps the last one received)
+        if not (faulty and stale_meas):
+            qm0, qm1, dqm0, dqm1 = q0, q1, dq0, dq1
+            if noisy:
+                qm0 = qm0 + q_std * noise[n_meas, 0]
+                qm1 = qm1 + q_std * noise[n_meas, 1]
+                dqm0 = dqm0 + dq_std * noise[n_meas, 2]
+                dqm1 = dqm1 + dq_std * noise[n_meas, 3]
+            n_meas += 1
+            if q_step > 0.0:
+                qm0 = np.rint(qm0 / q_step) * q_step
+                qm1 = np.rint(qm1 / q_step) * q_step
+            if dq_step > 0.0:
+                dqm0 = np.rint(dqm0 / dq_step) * dq_step
+                dqm1 = np.rint(dqm1 / dq_step) * dq_step
         # 2. errors (eqs. 5-6)
         e0 = qm0 - qr[k, 0]
         e1 = qm1 - qr[k, 1]
@@ -493,6 +508,11 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, cen, chi_cen, w1_0, c_0, ser, dec
                 u1 = umax
             elif u1 < -umax:
                 u1 = -umax
+        if faulty and not stale_meas:  # the command is lost: the drive keeps the last one
+            u0 = us0
+            u1 = us1
+        us0 = u0
+        us1 = u1
         # 4. record
         if dec > 0 and k % dec == 0:
             row = k // dec
@@ -564,8 +584,8 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, cen, chi_cen, w1_0, c_0, ser, dec
 @njit(cache=True, parallel=True)
 def _run_batch(
     fp, ip, arm, ref_id, ref_off, t_all, qr_all, dqr_all, ddqr_all, noise_off, noise_all,
-    cen_off, cen_all, chi_off, chi_all, mlp_off, w1_all, c_all, eu_off, eu_all,
-    ser_off, ser_all, dec, status, dqv,
+    fault_off, fault_all, cen_off, cen_all, chi_off, chi_all, mlp_off, w1_all, c_all,
+    eu_off, eu_all, ser_off, ser_all, dec, status, dqv,
 ):  # fmt: skip
     """Trials ``0 .. B-1`` in parallel; each reads its slices of the packed inputs."""
     for i in prange(fp.shape[0]):
@@ -574,6 +594,7 @@ def _run_batch(
         code, last, fb, v = _run(
             fp[i], ip[i], arm[i], t_all[lo:hi], qr_all[lo:hi], dqr_all[lo:hi],
             ddqr_all[lo:hi], noise_all[noise_off[i]:noise_off[i + 1]],
+            fault_all[fault_off[i]:fault_off[i + 1]],
             cen_all[cen_off[i]:cen_off[i + 1]], chi_all[chi_off[i]:chi_off[i + 1]],
             w1_all[mlp_off[i]:mlp_off[i + 1]], c_all[mlp_off[i]:mlp_off[i + 1]],
             ser_all[ser_off[i]:ser_off[i + 1]], dec, eu_all[eu_off[i]:eu_off[i + 1]],
@@ -617,6 +638,7 @@ class _Prepared:
     dq_ref: np.ndarray
     ddq_ref: np.ndarray
     noise: np.ndarray
+    fault: np.ndarray
     cen: np.ndarray
     chi_cen: np.ndarray
     w1: np.ndarray
@@ -677,6 +699,9 @@ def prepare(cfg: TrialConfig, refs: tuple[np.ndarray, ...] | None = None) -> _Pr
         if noisy
         else np.zeros((0, 4))
     )
+    faulty = sim.fault_mask(cfg, k_total + 1)
+    fault = faulty.astype(np.int8) if faulty.any() else np.zeros(0, dtype=np.int8)
+    ip[I_STALE] = int(cfg.faults.target == "measurement")
     cen = np.zeros((0, 4))
     chi_cen = np.zeros((0, 2))
     w1 = np.zeros((0, 4))
@@ -706,7 +731,7 @@ def prepare(cfg: TrialConfig, refs: tuple[np.ndarray, ...] | None = None) -> _Pr
     p_before = plant_params(cfg, pay.mass)
     p_after = plant_params(cfg, pay.change.mass) if pay.change is not None else p_before
     arm = np.array([_arm_row(smc.model), _arm_row(p_before), _arm_row(p_after)])
-    return _Prepared(fp, ip, arm, t, q_ref, dq_ref, ddq_ref, noise, cen, chi_cen, w1, cb)
+    return _Prepared(fp, ip, arm, t, q_ref, dq_ref, ddq_ref, noise, fault, cen, chi_cen, w1, cb)
 
 
 def _status(cfg: TrialConfig, t: np.ndarray, code: int, last: int, dqv: float):
@@ -744,7 +769,7 @@ def simulate(cfg: TrialConfig, progress=None) -> SimResult:
     pr = prepare(cfg)
     ser = np.empty((len(pr.t), NCOL))
     code, last, fb, dqv = _run(
-        pr.fp, pr.ip, pr.arm, pr.t, pr.q_ref, pr.dq_ref, pr.ddq_ref, pr.noise, pr.cen,
+        pr.fp, pr.ip, pr.arm, pr.t, pr.q_ref, pr.dq_ref, pr.ddq_ref, pr.noise, pr.fault, pr.cen,
         pr.chi_cen, pr.w1, pr.c, ser, 1, np.zeros((0, 4)),
     )  # fmt: skip
     if progress is not None:
@@ -907,6 +932,7 @@ def _batch_chunk(cfgs, idx: range, dec: int, metrics_out: list, series_out) -> N
         np.stack([p.fp for p in preps]), np.stack([p.ip for p in preps]),
         np.stack([p.arm for p in preps]), ref_id, ref_off, t_all, qr_all, dqr_all, ddqr_all,
         _offsets([len(p.noise) for p in preps]), cat([p.noise for p in preps]),
+        _offsets([len(p.fault) for p in preps]), cat([p.fault for p in preps]),
         _offsets([len(p.cen) for p in preps]), cat([p.cen for p in preps]),
         _offsets([len(p.chi_cen) for p in preps]), cat([p.chi_cen for p in preps]),
         _offsets([len(p.w1) for p in preps]), cat([p.w1 for p in preps]),
