@@ -93,3 +93,21 @@ def test_export_bad_inputs(tmp_path, sim_run):
     res = r.invoke(app, ["export", str(sim_run), "--every", "0", "--out", str(tmp_path)])
     assert res.exit_code == 2 and "--every 0" in res.stderr
     assert not list(tmp_path.glob("*.csv")), "nothing written on bad input"
+
+
+def test_noisy_trial_export_warns(tmp_path):
+    """With measurement noise the series holds true states, not what the controller saw."""
+    cfg = tmp_path / "n.yaml"
+    cfg.write_text(
+        yaml.safe_dump(
+            {
+                "experiment": "noisy",
+                "defaults": {"timing": {"T": 0.1, "Ts": 0.001}},
+                "trials": [{"name": "n", "plant": {"noise": {"q_std": 1e-4}}}],
+            }
+        )
+    )
+    run_experiment(load_experiment(cfg), tmp_path / "runs")
+    res = CliRunner().invoke(app, ["export", str(tmp_path / "runs" / "noisy"), "-o", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    assert "warning: n:" in res.stderr and "true states" in res.stderr
