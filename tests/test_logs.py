@@ -283,5 +283,8 @@ def test_sample_log_and_its_twin(tmp_path):
     assert "not hardware" in log["metadata"]["robot"]
     # trapezoidal IAE/ITAE at 10 ms instead of 1 ms: O(dt^2) on a smooth |e|, measured ~1e-5
     for k in ("IAE", "ITAE", "rms_e1", "rms_e2"):
-        assert math.isclose(log[k], twin[k], rel_tol=1e-3), (k, log[k], twin[k])
+        assert math.isclose(log[k], twin[k], rel_tol=1e-3), (
+            f"{k}: log {log[k]} vs twin {twin[k]}; if the simulation changed on purpose, "
+            "regenerate the sample with tests/data/logs/make_sample.py"
+        )
     assert log["max_abs_e2"] <= twin["max_abs_e2"], "decimation cannot raise a maximum"
