@@ -29,22 +29,26 @@ def summary_table(title: str, outcomes: list[TrialOutcome]) -> Table:
 
 
 def run_with_console(
-    exp: Experiment, out: Path, *, resume: bool, profile: bool, t_import: float
-) -> int:
+    exp: Experiment, out: Path, *, resume: bool, profile: bool, t_import: float,
+    engine: str = "auto",
+) -> int:  # fmt: skip
     """Run ``exp`` with progress on stderr and a summary on stdout; return the exit code."""
     console = Console(stderr=True)
     n = len(exp.trials)
     t0 = time.perf_counter()
 
     def on_start(i: int, cfg: TrialConfig) -> None:
-        console.print(
-            f"[{i + 1}/{n}] {exp.name}/{cfg.name}: {cfg.controller.kind} + "
-            f"{cfg.saturation.kind}, T={cfg.timing.T:g} s, Ts={cfg.timing.Ts:g} s",
-            markup=False, highlight=False,
-        )  # fmt: skip
+        if getattr(cfg, "source", "sim") == "log":
+            what = f"logged trial from {getattr(cfg, 'path', '?')}"
+        else:
+            what = (
+                f"{cfg.controller.kind} + {cfg.saturation.kind}, "
+                f"T={cfg.timing.T:g} s, Ts={cfg.timing.Ts:g} s"
+            )
+        console.print(f"[{i + 1}/{n}] {exp.name}/{cfg.name}: {what}", markup=False, highlight=False)
 
     try:
-        outcomes = run_experiment(exp, out, resume=resume, on_start=on_start)
+        outcomes = run_experiment(exp, out, resume=resume, on_start=on_start, engine=engine)
     except KeyboardInterrupt:
         console.print("interrupted: finished trials are kept; run again to resume")
         return 130
@@ -55,10 +59,11 @@ def run_with_console(
     if profile:
         sim = sum(o.seconds.get("simulate", 0.0) for o in outcomes)
         wr = sum(o.seconds.get("write", 0.0) for o in outcomes)
+        comp = sum(o.seconds.get("compile", 0.0) for o in outcomes)
         total = time.perf_counter() - t0
         console.print(
-            f"profile: import {t_import:.2f} s, simulate {sim:.2f} s, write {wr:.2f} s, "
-            f"other {max(total - sim - wr, 0):.2f} s",
+            f"profile: import {t_import:.2f} s, compile {comp:.2f} s, simulate {sim:.2f} s, "
+            f"write {wr:.2f} s, other {max(total - comp - sim - wr, 0):.2f} s",
             markup=False,
         )
     return 0
