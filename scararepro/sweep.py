@@ -31,7 +31,10 @@ swept value is reported as one line naming the file, the spec key, its line and 
 
 Results (``runs/<name>/``): ``sweep.parquet``, one tidy row per trial (swept keys as
 columns named by their dotted path, metrics as columns, ``status``, ``config_hash``,
-``seed``), and ``manifest.json`` (the runner's schema with ``kind: sweep``). A rerun skips
+``seed``), and ``manifest.json`` (the runner's schema with ``kind: sweep``; its
+``trials`` lists only the trials stored in the runner's layout, i.e. with
+``store_series: true`` a folder ``<trial dir>/`` holding ``series.parquet`` and
+``metrics.json``; error trials have no folder). A rerun skips
 trials whose config hash is stored with status ``ok`` or ``diverged``; ``error`` trials are
 retried.
 
@@ -74,8 +77,6 @@ from scararepro.config import (
 
 #: File name of the tidy table under ``runs/<sweep name>/``.
 SWEEP_TABLE = "sweep.parquet"
-#: Folder (under ``runs/<sweep name>/``) of the per-trial series when ``store_series``.
-TRIALS_DIR = "trials"
 #: Statuses of a stored trial that a rerun does not repeat.
 DONE_STATUSES = ("ok", "diverged")
 #: Longest trial name (config.TrialConfig.name allows 200 characters).
@@ -606,7 +607,7 @@ def run_sweep(
     todo: list[SweepTrial] = []
     for st in sw.trials:
         old = stored.get(st.config_hash)
-        has_series = (sdir / TRIALS_DIR / trial_dirname(st.config.name) / SERIES).is_file()
+        has_series = (sdir / trial_dirname(st.config.name) / SERIES).is_file()
         if old is not None and (has_series or not sw.spec.store_series):
             rows[st.index] = table_row(st, old)
         else:
@@ -620,14 +621,17 @@ def run_sweep(
 
     def checkpoint(complete: bool) -> None:
         write_parquet(table_path, build_table(sw, rows))
+        # the manifest lists the trials stored in the runner's layout (store_series), so
+        # a reader of experiments sees only folders that exist; the table has them all
         outcomes = []
         for i in sorted(rows):
-            st = sw.trials[i]
-            r = rows[i]
-            d = f"{TRIALS_DIR}/{trial_dirname(st.config.name)}" if sw.spec.store_series else None
+            st, r = sw.trials[i], rows[i]
+            d = trial_dirname(st.config.name)
+            if not (sw.spec.store_series and (sdir / d / METRICS).is_file()):
+                continue
             m = {"config_hash": r["config_hash"], "seed": r["seed"], "status": r["status"],
                  "source": "sim"}  # fmt: skip
-            outcomes.append(TrialOutcome(st.config.name, d, m, False))  # type: ignore[arg-type]
+            outcomes.append(TrialOutcome(st.config.name, d, m, False))
         man = manifest(sw.experiment(), outcomes, time.perf_counter() - t0, complete)
         counts: dict[str, int] = {}
         for r in rows.values():
@@ -671,7 +675,7 @@ def run_sweep(
                 for item in items:
                     st = by_hash[item.metrics["config_hash"]]
                     if item.series is not None:
-                        tdir = sdir / TRIALS_DIR / trial_dirname(st.config.name)
+                        tdir = sdir / trial_dirname(st.config.name)
                         write_parquet(tdir / SERIES, item.series)
                         write_json(tdir / METRICS, item.metrics)
                     rows[st.index] = table_row(st, item.metrics)

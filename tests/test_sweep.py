@@ -240,7 +240,8 @@ def test_run_writes_tidy_table_and_manifest(tmp_path):
     assert (df["IAE"] > 0).all() and (df["engine"] == "reference").all()
     man = read_json(tmp_path / "runs" / "tiny-sweep" / "manifest.json")
     assert man["kind"] == "sweep" and man["complete"] is True and man["schema_version"] == 1
-    assert len(man["resolved_config"]) == 4 and len(man["trials"]) == 4
+    assert len(man["resolved_config"]) == 4
+    assert man["trials"] == []  # no store_series: nothing in the runner layout
     assert man["sweep"]["counts"] == {"ok": 4}
 
 

@@ -1,0 +1,127 @@
+"""report_sweep.render on synthetic sweep tables whose verdicts are known by construction."""
+
+from __future__ import annotations
+
+import html
+import re
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from scararepro.report_sweep import render
+from scararepro.storage import write_json, write_parquet
+
+N_REP = 30  # replicates per level (the report's minimum for a conclusive comparison)
+
+
+def fake_sweep(root, name="sat-study", *, tanh_factor=1.01, sat_factor=1.20, b2=(2.0, 5.0)):
+    """A sweep table: IAE = base(seed, b2) * factor(saturation) * (1 + small noise).
+
+    With noise sd 0.5 %, tanh at +1 % of sin_atan is within +-5 % (equivalent), sat at
+    +20 % is not; sin_atan vs tanh at +8 % in one b2 value breaks similarity only there.
+    """
+    rng = np.random.default_rng(0)
+    rows, i = [], 0
+    for b in b2:
+        for s in range(N_REP):
+            base = 10.0 + b + rng.normal(0.0, 1.0)
+            for sat, f in (
+                ("sin_atan", 1.0),
+                ("tanh", tanh_factor(b) if callable(tanh_factor) else tanh_factor),
+                ("sat", sat_factor),
+            ):
+                rows.append({
+                    "trial_index": i, "trial": f"grnn b2={b} kind={sat} #{s}", "variant": "grnn",
+                    "replicate": s, "seed": s, "saturation.kind": sat, "controller.gains.b2": b,
+                    "status": "ok", "reason": None, "diverged_at": None, "config_hash": f"h{i}",
+                    "controller": "grnn", "saturation": sat, "units": "deg",
+                    "IAE": base * f * (1.0 + rng.normal(0.0, 0.005)),
+                })  # fmt: skip
+                i += 1
+    d = root / name
+    write_parquet(d / "sweep.parquet", pd.DataFrame(rows))
+    write_json(d / "manifest.json", {
+        "schema_version": 1, "experiment": name, "kind": "sweep", "table": "sweep.parquet",
+        "description": "synthetic <b>test</b>", "trials": [], "complete": True,
+        "sweep": {"swept_keys": ["saturation.kind", "controller.gains.b2"]},
+    })  # fmt: skip
+    return d
+
+
+def sentences(h: str) -> list[str]:
+    found = re.findall(r"<p>(.*?)</p>", h, flags=re.S)
+    return [html.unescape(re.sub(r"<[^>]+>", "", p)) for p in found]
+
+
+def test_verdicts_follow_the_constructed_effects(tmp_path):
+    fake_sweep(tmp_path / "runs")
+    h = render(tmp_path / "runs", tmp_path / "fig")
+    text = " ".join(sentences(h))
+    assert "tanh vs sin_atan: similar accuracy holds over the whole sweep" in text
+    assert "sin_atan vs sat: similar accuracy is not shown" in text
+    assert "Lowest mean IAE: sin_atan" in text and "highest: sat" in text
+    # sat at +20 %: sin_atan / sat - 1 = 1/1.2 - 1 = -16.7 %, far beyond noise
+    m = re.search(r"sin_atan vs sat: similar accuracy is not shown over the whole sweep "
+                  r"\(relative difference ([-+0-9.]+)", text)  # fmt: skip
+    # per-pair noise sd is 0.5 % * sqrt(2); the mean of 60 pairs is within 0.3 % of the truth
+    assert m and float(m.group(1)) == pytest.approx(100 * (1 / 1.2 - 1), abs=0.3)
+    assert "Caution" not in text  # 30 replicates per level
+
+
+def test_similarity_range_over_b2(tmp_path):
+    # tanh is +1 % at b2 = 2 and +8 % at b2 = 5: similar only at b2 = 2
+    fake_sweep(tmp_path / "runs", tanh_factor=lambda b: 1.01 if b == 2.0 else 1.08)
+    text = " ".join(sentences(render(tmp_path / "runs", tmp_path / "fig")))
+    m = re.search(
+        r"tanh vs sin_atan: .*?Per value: over controller.gains.b2 it holds ([^.;]*)", text
+    )
+    assert m and m.group(1).startswith("only at 2 (of 2 to 5"), text
+
+
+def test_structure_escaping_and_determinism(tmp_path):
+    fake_sweep(tmp_path / "runs", name="<script>x")
+    a = render(tmp_path / "runs", tmp_path / "fig")
+    b = render(tmp_path / "runs", tmp_path / "fig2")
+    assert a == b  # no dates, fixed svg hash salt
+    assert "<script>" not in a and "&lt;script&gt;" in a and "&lt;b&gt;test" in a
+    assert a.count("<svg") == 1  # one numeric swept key (b2) -> one band figure
+    assert len(re.findall(r"<table", a)) == 3  # summary, per-level, pairwise
+    assert sorted(p.suffix for p in (tmp_path / "fig").iterdir()) == [".pdf", ".png", ".svg"]
+
+
+def test_band_figure_has_one_line_per_variant(tmp_path):
+    from scararepro.report_sweep import _band_figure
+
+    df = pd.read_parquet(fake_sweep(tmp_path / "runs") / "sweep.parquet")
+    fig = _band_figure(df, "controller.gains.b2", ["variant", "saturation.kind"], "t")
+    ax = fig.axes[0]
+    assert len(ax.lines) == 3 and len(ax.collections) == 3  # mean lines + CI bands
+    assert ax.get_xlabel() == "controller.gains.b2" and ax.get_ylabel().startswith("IAE")
+
+
+def test_no_sweeps_and_other_experiments_are_ignored(tmp_path):
+    write_json(tmp_path / "runs" / "exp" / "manifest.json", {"schema_version": 1, "trials": []})
+    assert "No sweep results" in render(tmp_path / "runs", tmp_path / "fig")
+
+
+def test_real_sweep_renders_and_the_report_loader_accepts_it(tmp_path):
+    """End to end on a tiny real sweep; report.load_results must not trip over it."""
+    from test_sweep import write_spec
+
+    from scararepro.executors import SerialExecutor
+    from scararepro.sweep import load_sweep, run_sweep
+
+    for store in (False, True):
+        sub = f"runs{int(store)}"
+        f = write_spec(tmp_path / "s.yaml", {
+            "grid": {"saturation.kind": ["tanh", "sin_atan"]}, "replicates": 3,
+            "store_series": store,
+        })  # fmt: skip
+        run_sweep(load_sweep(f), tmp_path / sub, executor=SerialExecutor(), engine="reference")
+        h = render(tmp_path / sub, tmp_path / "fig")
+        assert "Saturation comparison" in h and "Caution: 3 replicates" in h
+        report = pytest.importorskip("scararepro.report")
+        paper, other = report.load_results(tmp_path / sub)
+        assert [e.name for e in other] == ["tiny-sweep"]
+        assert len(other[0].trials) == (6 if store else 0)
