@@ -433,12 +433,13 @@ class FigureOut:
 
 
 def inline_svg(svg: str, prefix: str) -> str:
-    """SVG markup for inlining in HTML: no XML prolog, every id prefixed (no collisions).
+    """SVG markup for inlining in HTML: no XML prolog or metadata, ids prefixed (no collisions).
 
     >>> inline_svg('<?xml version="1.0"?><svg><g id="a" clip-path="url(#b)"/></svg>', "f")
     '<svg><g id="f-a" clip-path="url(#f-b)"/></svg>'
     """
     body = svg[svg.index("<svg") :]
+    body = re.sub(r"\s*<metadata>.*?</metadata>", "", body, count=1, flags=re.S)
     body = re.sub(r'\bid="([^"]+)"', rf'id="{prefix}-\1"', body)
     body = re.sub(r"url\(#([^)]+)\)", rf"url(#{prefix}-\1)", body)
     body = re.sub(r'href="#([^"]+)"', rf'href="#{prefix}-\1"', body)
