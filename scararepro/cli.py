@@ -41,11 +41,20 @@ def run(
     strict: Annotated[
         bool, typer.Option(help="Logged trials: treat unit warnings as errors.")
     ] = False,
+    engine: Annotated[
+        str,
+        typer.Option(
+            help="Simulation loop: auto (compiled where supported, else reference), "
+            "reference (sim.py) or numba."
+        ),
+    ] = "auto",
 ) -> None:
     """Run every trial of CONFIG and store series, metrics and a manifest under OUT."""
     from scararepro.config import ConfigError, load_experiment
 
     t_import = time.perf_counter() - _T_START
+    if engine not in ("auto", "reference", "numba"):
+        fail(f"--engine {engine!r}: expected auto, reference or numba")
     try:
         exp = load_experiment(config, set_ or [])
     except ConfigError as exc:
@@ -54,7 +63,9 @@ def run(
     _check_logs(exp, strict)  # issue 4: every log validated before anything is written
     from scararepro.console import run_with_console
 
-    code = run_with_console(exp, out, resume=not fresh, profile=profile, t_import=t_import)
+    code = run_with_console(
+        exp, out, resume=not fresh, profile=profile, t_import=t_import, engine=engine
+    )
     raise typer.Exit(code)
 
 

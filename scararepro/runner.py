@@ -143,20 +143,38 @@ def run_log_trial(cfg, trial_dir: Path, data=None) -> TrialOutcome:
     return TrialOutcome(cfg.name, trial_dir.name, m, False, {"simulate": t1 - t0, "write": t2 - t1})
 
 
-def run_trial(cfg: TrialConfig, trial_dir: Path, progress=None) -> TrialOutcome:
-    """Simulate one trial and store its series and metrics (series first, metrics last)."""
-    from scararepro.sim import simulate
+def run_trial(
+    cfg: TrialConfig, trial_dir: Path, progress=None, engine: str = "auto"
+) -> TrialOutcome:
+    """Simulate one trial and store its series and metrics (series first, metrics last).
 
+    ``engine``: ``auto`` (the compiled :mod:`scararepro.engine` when it supports ``cfg``,
+    else the reference), ``reference`` (:func:`scararepro.sim.simulate`) or ``numba``.
+    ``metrics.json`` records the one used as ``engine``; ``seconds["compile"]`` is the
+    one-off compile / cache-load time of the compiled loop (0 after the first trial).
+    """
     if cfg.source == "log":  # a LogTrialConfig (issue 4)
         return run_log_trial(cfg, trial_dir)
     t0 = time.perf_counter()
-    res = simulate(cfg, progress=progress)
+    compile_s = 0.0
+    if engine == "reference":
+        from scararepro.sim import simulate
+
+        res, used = simulate(cfg, progress=progress), "reference"
+    else:
+        from scararepro import engine as eng  # numba: its import counts as compile time
+
+        if engine == "numba" or eng.available(cfg):
+            if eng.warmup() > 0.0:  # the first compiled trial of this process
+                compile_s = time.perf_counter() - t0
+        res, used = eng.run(cfg, engine=engine, progress=progress)
     t1 = time.perf_counter()
-    m = trial_metrics(cfg, res)
+    m = {**trial_metrics(cfg, res), "engine": used}
     write_parquet(trial_dir / SERIES, res.to_pandas())
     write_json(trial_dir / METRICS, m)
     t2 = time.perf_counter()
-    return TrialOutcome(cfg.name, trial_dir.name, m, False, {"simulate": t1 - t0, "write": t2 - t1})
+    seconds = {"compile": compile_s, "simulate": t1 - t0 - compile_s, "write": t2 - t1}
+    return TrialOutcome(cfg.name, trial_dir.name, m, False, seconds)
 
 
 def manifest(exp: Experiment, outcomes: list[TrialOutcome], wall: float, complete: bool) -> dict:
@@ -212,8 +230,11 @@ def run_experiment(
     on_start: Callable[[int, Any], None] | None = None,  # TrialConfig | LogTrialConfig
     on_done: Callable[[TrialOutcome], None] | None = None,
     progress=None,
+    engine: str = "auto",
 ) -> list[TrialOutcome]:
     """Run every trial of ``exp`` under ``out_dir/<experiment>/`` and write the manifest.
+
+    ``engine`` chooses the simulation loop of each trial, see :func:`run_trial`.
 
     Trials already stored with the same config hash are skipped when ``resume``. On
     KeyboardInterrupt the manifest is written (``complete: false``) and the interrupt
@@ -235,7 +256,7 @@ def run_experiment(
             elif cfg.source == "log":
                 o = run_log_trial(cfg, tdir, log_data.pop(cfg.name, None))
             else:
-                o = run_trial(cfg, tdir, progress=progress)
+                o = run_trial(cfg, tdir, progress=progress, engine=engine)
             outcomes.append(o)
             if on_done:
                 on_done(o)
