@@ -485,7 +485,7 @@ def parse_overrides(sets: list[str]) -> list[tuple[str, Any]]:
     return out
 
 
-def _describe(err: dict) -> str:
+def _describe(err: Mapping[str, Any]) -> str:
     msg = err.get("msg", "invalid")
     if err.get("type") == "extra_forbidden":
         return "unknown key"
