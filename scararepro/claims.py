@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -401,13 +401,3 @@ def ratio_differences(
             if abs(o - p) > tol * abs(p):
                 out.append(Difference(table, row, metric, o, p))
     return out
-
-
-@dataclass
-class Audit:
-    """Everything computed for the paper-audit section."""
-
-    items: list[str] = field(default_factory=list)
-    ratio_rows: list[RatioRow] = field(default_factory=list)
-    duplicates: list[tuple[str, str]] = field(default_factory=list)
-    skew: list[SkewRow] = field(default_factory=list)

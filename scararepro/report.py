@@ -562,18 +562,26 @@ def saturation_figure(fig_dir: Path) -> FigureOut:
 
 # ----------------------------------------------------------------------------- docs
 def model_doc_sections(path: Path | None = None, max_chars: int = 700) -> list[dict[str, str]]:
-    """``## `` sections of ``docs/model.md`` with their first paragraph (empty if absent)."""
+    """``##`` / ``###`` sections of ``docs/model.md`` with their first prose paragraph.
+
+    Tables and code blocks are skipped; the paragraph is cut at ``max_chars``. Returns an
+    empty list when the file is absent. ``level`` is 2 or 3.
+    """
     path = path or repo_root() / "docs" / "model.md"
     if not path.is_file():
         return []
     text = path.read_text(encoding="utf-8", errors="replace")
+    heads = list(re.finditer(r"^(#{2,3})\s+(.+?)\s*$", text, flags=re.M))
     out = []
-    for m in re.finditer(r"^##\s+(.+?)\s*$\n(.*?)(?=^##\s|\Z)", text, flags=re.M | re.S):
-        paras = [p.strip() for p in m.group(2).split("\n\n") if p.strip()]
-        first = paras[0] if paras else ""
+    for k, m in enumerate(heads):
+        end = heads[k + 1].start() if k + 1 < len(heads) else len(text)
+        body = re.sub(r"```.*?```", "", text[m.end() : end], flags=re.S)
+        paras = [p.strip() for p in body.split("\n\n") if p.strip()]
+        prose = [p for p in paras if not p.startswith(("|", "#", "<"))]
+        first = " ".join(prose[0].split()) if prose else ""
         if len(first) > max_chars:
             first = first[:max_chars].rstrip() + " ..."
-        out.append({"heading": m.group(1), "text": first})
+        out.append({"level": str(len(m.group(1))), "heading": m.group(2), "text": first})
     return out
 
 
@@ -593,8 +601,19 @@ def _sweep_html(runs_dir: Path, fig_dir: Path):
     return Markup(render(runs_dir, fig_dir))  # noqa: S704 - the module returns escaped HTML
 
 
-def _differences(tables: dict[str, TableData], paper: dict[str, ExperimentData], ref) -> list:
+def _differences(paper: dict[str, ExperimentData], ref) -> list[str]:
+    """Sentences naming each row where our unit-free numbers differ from the paper's."""
     out = []
+    ours = {s.table: paper[s.name].metrics for s in PAPER_EXPERIMENTS if s.name in paper}
+    for r in claims.paper_itae_over_iae(ref, ours):
+        if r.our_ratio is not None and abs(r.our_ratio - r.paper_ratio) > (
+            claims.RATIO_DIFF_TOL * r.paper_ratio
+        ):
+            out.append(
+                f"Table {r.table.removeprefix('table')}, {r.row}: ITAE / IAE is "
+                f"{fmt_num(r.our_ratio)} s here (T = {fmt_num(r.our_T)} s) and "
+                f"{fmt_num(r.paper_ratio)} s in the paper (see the audit)."
+            )
     for spec in PAPER_EXPERIMENTS:
         exp = paper.get(spec.name)
         if exp is None:
@@ -632,7 +651,6 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
     tab_dir.mkdir(parents=True, exist_ok=True)
 
     sections = []
-    tables: dict[str, TableData] = {}
     with matplotlib.rc_context(RC):  # type: ignore[arg-type]
         fig2 = saturation_figure(fig_dir)
         for spec in PAPER_EXPERIMENTS:
@@ -640,7 +658,6 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
             sec: dict[str, Any] = {"spec": spec, "exp": exp, "figures": [], "table": None}
             if exp is not None:
                 tab = build_table(spec, exp, ref)
-                tables[spec.table] = tab
                 _write_bytes(tab_dir / f"{spec.table}.csv", tab.to_csv().encode())
                 _write_bytes(tab_dir / f"{spec.table}.md", tab.to_markdown().encode())
                 _write_bytes(tab_dir / f"{spec.table}.tex", tab.to_latex().encode())
@@ -683,7 +700,7 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
         duplicates=claims.duplicated_rows(ref),
         skew=claims.skew_audit(),
         cond47=cond47,
-        differences=_differences(tables, paper, ref),
+        differences=_differences(paper, ref),
         docs=docs,
         docs_link=docs_link,
         sweep_html=sweep_html,

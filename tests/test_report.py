@@ -400,3 +400,17 @@ def test_pdf_unavailable_is_reported(monkeypatch, tmp_path):
     monkeypatch.setitem(sys.modules, "weasyprint", None)  # import raises ImportError
     with pytest.raises(report.PdfUnavailable, match="--no-pdf"):
         report.write_pdf("<p>x</p>", tmp_path / "r.pdf")
+
+
+def test_model_doc_sections(tmp_path):
+    doc = tmp_path / "model.md"
+    doc.write_text(
+        "# Title\n\nintro\n\n## 1. Equations\n\n| a | b |\n|---|---|\n\n```\ncode\n```\n\n"
+        "First   prose\nparagraph.\n\nSecond.\n\n### 1.1 Sub\nsub text\n"
+    )
+    out = report.model_doc_sections(doc)
+    assert out == [
+        {"level": "2", "heading": "1. Equations", "text": "First prose paragraph."},
+        {"level": "3", "heading": "1.1 Sub", "text": "sub text"},
+    ]
+    assert report.model_doc_sections(tmp_path / "absent.md") == []
