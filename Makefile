@@ -37,6 +37,11 @@ reproduce: install ## Run both paper experiments, then build the report (HTML + 
 	$(VENV)/bin/scararepro report $(RUNS) --out $(REPORTS)
 	$(PY) -m scararepro.check_report $(REPORTS)
 
+studies: install ## Run every sweep study in configs/studies/*.yaml (resumes; see docs/sweeps.md)
+	@set -e; for f in configs/studies/*.yaml; do \
+		echo "== $$f"; $(VENV)/bin/scararepro sweep $$f --out $(RUNS); \
+	done
+
 bench: install ## Benchmarks: per-step time and throughput, as ratios to the fastest
 	$(PY) benchmarks/run.py
 

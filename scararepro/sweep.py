@@ -23,7 +23,7 @@ optional ``defaults:`` block deep-merged on top of every base trial::
       base_seed: 0               # default: the trial's own timing.seed
       seed_keys: [timing.seed]   # e.g. add controller.mlp.seed
       store_series: false        # also keep each trial's series.parquet
-      save_every: 20             # checkpoint sweep.parquet every N finished trials
+      save_every: 20             # checkpoint every N finished trials (at most every 5 s)
 
 The trials are the product ``variants x grid x zip x random x replicates`` (absent parts
 count as one point). Every expanded trial is validated like ``scararepro run``; a bad
@@ -77,6 +77,8 @@ from scararepro.config import (
 
 #: File name of the tidy table under ``runs/<sweep name>/``.
 SWEEP_TABLE = "sweep.parquet"
+#: Least time between two checkpoints of the table [s] (a 1000-trial manifest is ~3 MB).
+CHECKPOINT_MIN_S = 5.0
 #: Statuses of a stored trial that a rerun does not repeat.
 DONE_STATUSES = ("ok", "diverged")
 #: Longest trial name (config.TrialConfig.name allows 200 characters).
@@ -619,7 +621,13 @@ def run_sweep(
         if st.index in rows and on_result:
             on_result(st, rows[st.index], True)
 
+    # the runner's manifest (resolved configs, versions, git commit) is built once; each
+    # checkpoint only updates the trial list, counts and wall time
+    base_man = manifest(sw.experiment(), [], 0.0, False)
+    last_save = [time.perf_counter()]
+
     def checkpoint(complete: bool) -> None:
+        last_save[0] = time.perf_counter()
         write_parquet(table_path, build_table(sw, rows))
         # the manifest lists the trials stored in the runner's layout (store_series), so
         # a reader of experiments sees only folders that exist; the table has them all
@@ -632,7 +640,14 @@ def run_sweep(
             m = {"config_hash": r["config_hash"], "seed": r["seed"], "status": r["status"],
                  "source": "sim"}  # fmt: skip
             outcomes.append(TrialOutcome(st.config.name, d, m, False))
-        man = manifest(sw.experiment(), outcomes, time.perf_counter() - t0, complete)
+        trials = manifest(
+            Experiment(name=sw.name, description="", source_path="", trials=(), raw={}),
+            outcomes, 0.0, complete,
+        )["trials"]  # fmt: skip
+        man = {
+            **base_man, "trials": trials, "complete": complete,
+            "wall_time_s": round(time.perf_counter() - t0, 3),
+        }  # fmt: skip
         counts: dict[str, int] = {}
         for r in rows.values():
             counts[r["status"]] = counts.get(r["status"], 0) + 1
@@ -682,7 +697,10 @@ def run_sweep(
                     since += 1
                     if on_result:
                         on_result(st, rows[st.index], False)
-                if since >= sw.spec.save_every:
+                if (
+                    since >= sw.spec.save_every
+                    and time.perf_counter() - last_save[0] >= CHECKPOINT_MIN_S
+                ):
                     checkpoint(False)
                     since = 0
         complete = len(rows) == len(sw.trials)
