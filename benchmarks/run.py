@@ -1,0 +1,346 @@
+"""``make bench``: the same GRNN-SMC closed loop in five implementations, side by side.
+
+The loop is ``configs/paper/exp1-controllers.yaml``'s ``grnn_smc`` trial: 50 s at
+Ts = 1 ms (50 000 samples), one RK4 step per sample, sin(atan) saturation, a GRNN with
+points (3, 3, 2, 2) = 36 Psi neurons and chi (3, 3) = 9 neurons (45 in all), payload
+change at 25 s, tanh-smoothed Coulomb friction. Implementations:
+
+* ``numba engine, batch``: :func:`scararepro.engine.simulate_batch` on 16 such trials
+  (b1 varied), metrics only, both cores (numba ``prange``); wall time per trial-step.
+* ``numba engine, kernel``: the compiled loop alone on prepared arrays (the like-for-like
+  comparison with C).
+* ``numba engine, simulate()``: :func:`scararepro.engine.simulate`, end to end (reference
+  trajectory, GRNN grid, result object).
+* ``C gcc -O2``: ``benchmarks/grnn_smc.c``, compiled here into ``benchmarks/build/``, fed
+  the kernel's own input arrays; its IAE is checked against ``sim.simulate``.
+* ``reference sim.simulate``: the readable per-step numpy loop, on T = 2 s, per step.
+* ``python-control nlsys``: a discrete-time ``control.nlsys`` whose update function is
+  one controller + RK4 sample, run by ``control.input_output_response`` on T = 1 s.
+
+Every time is the median of several repeats. Writes ``benchmarks/results.json``:
+``{"machine": ..., "compile": ..., "checks": ..., "results": [{name, us_per_step,
+trial_steps_per_s, ratio_to_fastest}, ...]}``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+BUILD = HERE / "build"
+CONFIG = ROOT / "configs/paper/exp1-controllers.yaml"
+TRIAL = "grnn_smc"
+BATCH = 16  # trials in the batch benchmark
+T_REFERENCE = 2.0  # [s] simulated by the reference loop
+T_CONTROL = 1.0  # [s] simulated by python-control
+
+
+def median_time(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def with_timing(cfg, T: float):
+    return cfg.model_copy(update={"timing": cfg.timing.model_copy(update={"T": T})})
+
+
+def machine() -> dict:
+    cpu = ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import numba
+
+    gcc = shutil.which("gcc")
+    gcc_v = subprocess.run([gcc, "--version"], capture_output=True, text=True).stdout if gcc else ""
+    return {
+        "cpu": cpu or platform.processor(),
+        "cores": os.cpu_count(),
+        "os": f"{platform.system()} {platform.release()}",
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "numba_threads": numba.get_num_threads(),
+        "gcc": gcc_v.splitlines()[0] if gcc_v else None,
+    }
+
+
+# ---------------------------------------------------------------------------- compile
+COMPILE_SNIPPET = """
+import time, json
+t0 = time.perf_counter()
+from scararepro import engine
+from scararepro.config import TrialConfig
+t1 = time.perf_counter()
+engine.warmup()
+t2 = time.perf_counter()
+engine.simulate_batch([TrialConfig(name="w", timing={"T": 0.002})])
+t3 = time.perf_counter()
+print(json.dumps({"import_s": t1 - t0, "single_s": t2 - t1, "batch_s": t3 - t2}))
+"""
+
+
+def compile_costs() -> dict:
+    """Cold compile (empty numba cache) and warm start (cache filled) in fresh processes."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        out = {}
+        for label in ("cold", "warm"):
+            p = subprocess.run(
+                [sys.executable, "-c", COMPILE_SNIPPET], env=env, capture_output=True, text=True
+            )
+            if p.returncode != 0:
+                raise RuntimeError(p.stderr)
+            out[label] = {k: round(v, 3) for k, v in json.loads(p.stdout).items()}
+    return out
+
+
+# ---------------------------------------------------------------------------- C
+def write_c_input(path: Path, pr) -> None:
+    from scararepro import engine
+
+    with open(path, "wb") as f:
+        hdr = [engine.NF, engine.NI, len(pr.t) - 1, len(pr.cen), len(pr.chi_cen)]
+        f.write(np.asarray(hdr, dtype=np.int64).tobytes())
+        f.write(np.ascontiguousarray(pr.fp, dtype=np.float64).tobytes())
+        f.write(np.ascontiguousarray(pr.ip, dtype=np.int64).tobytes())
+        for a in (pr.arm, pr.t, pr.q_ref, pr.dq_ref, pr.ddq_ref, pr.cen, pr.chi_cen):
+            f.write(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+
+
+def build_c() -> Path:
+    BUILD.mkdir(exist_ok=True)
+    exe = BUILD / "grnn_smc"
+    cmd = ["gcc", "-O2", "-o", str(exe), str(HERE / "grnn_smc.c"), "-lm"]
+    subprocess.run(cmd, check=True)
+    return exe
+
+
+def run_c(exe: Path, inp: Path, repeats: int) -> tuple[float, float]:
+    out = subprocess.run([str(exe), str(inp), str(repeats)], capture_output=True, text=True)
+    if out.returncode != 0:
+        raise RuntimeError(out.stderr)
+    _best, med, iae, _last = out.stdout.split()
+    return float(med), float(iae)
+
+
+# ---------------------------------------------------------------------------- python-control
+def control_system(cfg):
+    """The closed loop as a discrete-time ``control.nlsys``; the state carries the weights."""
+    import control
+
+    from scararepro.controllers import SMC
+    from scararepro.model import bias, mass_matrix
+    from scararepro.sim import n_samples, plant_params, rk4_step
+    from scararepro.trajectories import reference, reference_range
+
+    ts = cfg.timing.Ts
+    k_total = n_samples(cfg)
+    t = np.arange(k_total + 1) * ts
+    q_ref, dq_ref, ddq_ref = reference(cfg.trajectory, t)
+    lo, hi = reference_range(cfg.trajectory, cfg.timing.T)
+    smc = SMC(cfg.controller, cfg.saturation.kind, lo, hi)
+    obs, g = smc.observer, cfg.controller.gains
+    n_a, n_b = obs.w_mn.size, obs.w_m.size
+    pay = cfg.plant.payload
+    p_before = plant_params(cfg, pay.mass)
+    p_after = plant_params(cfg, pay.change.mass) if pay.change is not None else p_before
+    t_change = pay.change.time if pay.change is not None else np.inf
+
+    def update(tk, x, u_in, params):
+        k = int(round(tk / ts))
+        q, dq = x[0:2], x[2:4]
+        w_mn = x[4 : 4 + n_a].reshape(obs.w_mn.shape)
+        w_m = x[4 + n_a : 4 + n_a + n_b].reshape(obs.w_m.shape)
+        e, de = q - q_ref[k], dq - dq_ref[k]
+        r = de + smc.alpha * e
+        acc = ddq_ref[k] - g.b1 * smc.sat(g.b2 * r) - smc.xi * np.sign(r)
+        m = mass_matrix(q, smc.model)
+        v = bias(q, dq, smc.model) + m @ acc
+        qbar = x[0:4]
+        psi, chi = obs.psi(qbar), obs.chi(q)
+        a, b = w_mn.T @ psi, np.einsum("k,kij->ij", chi, w_m)
+        u = np.linalg.solve(np.eye(2) + m @ b, v - m @ a)
+        s = smc.adapt_sat(g.b2 * r)
+        w_mn = w_mn + ts * g.b3 * np.outer(psi, s)
+        w_m = w_m + ts * g.b4 * np.einsum("k,i,j->kij", chi, s, u)
+        q, dq = rk4_step(q, dq, u, p_before if tk < t_change else p_after, ts)
+        return np.concatenate([q, dq, w_mn.ravel(), w_m.ravel()])
+
+    n_x = 4 + n_a + n_b
+    sys_ = control.nlsys(update, None, inputs=1, states=n_x, outputs=n_x, dt=ts, name="grnn_smc")
+    x0 = np.zeros(n_x)
+    x0[0:2] = q_ref[0] + np.asarray(cfg.trajectory.initial_error)
+    x0[2:4] = dq_ref[0] + np.asarray(cfg.trajectory.initial_velocity_error)
+    return sys_, t, x0, q_ref
+
+
+def run_control(cfg) -> float:
+    """IAE [deg s] of the python-control simulation (checks it is the same loop)."""
+    import control
+
+    from scararepro.metrics import iae
+
+    sys_, t, x0, q_ref = control_system(cfg)
+    resp = control.input_output_response(sys_, t, 0.0, x0)
+    e = resp.states[0:2].T - q_ref
+    return iae(t, np.degrees(e))
+
+
+# ---------------------------------------------------------------------------- main
+def main() -> int:
+    import warnings
+
+    warnings.filterwarnings("ignore", category=DeprecationWarning)
+    from scararepro import engine
+    from scararepro.config import load_experiment
+    from scararepro.metrics import iae
+    from scararepro.sim import simulate as ref_simulate
+
+    t_start = time.perf_counter()
+    cfg = next(c for c in load_experiment(CONFIG).trials if c.name == TRIAL)
+    k_total = round(cfg.timing.T / cfg.timing.Ts)
+    print(f"loop: {CONFIG.name}:{TRIAL}, T = {cfg.timing.T:g} s, Ts = {cfg.timing.Ts:g} s, "
+          f"{cfg.controller.grnn.points} + {cfg.controller.grnn.chi_points} GRNN neurons")  # fmt: skip
+
+    print("compile cost (fresh processes, empty numba cache then filled) ...", flush=True)
+    comp = compile_costs()
+    print(f"  cold: {comp['cold']}\n  warm: {comp['warm']}")
+
+    engine.warmup()
+    engine.simulate_batch([with_timing(cfg, 0.002)])
+    rows: list[tuple[str, float]] = []  # (name, seconds per trial-step)
+    checks: dict[str, float] = {}
+
+    # engine, batch
+    cfgs = [
+        cfg.model_copy(
+            update={
+                "name": f"b1={40 + i}",
+                "controller": cfg.controller.model_copy(
+                    update={"gains": cfg.controller.gains.model_copy(update={"b1": 40.0 + i})}
+                ),
+            }
+        )
+        for i in range(BATCH)
+    ]
+    tb = median_time(lambda: engine.simulate_batch(cfgs), 3)
+    rows.append((f"numba engine, batch of {BATCH} (prange, metrics only)", tb / (BATCH * k_total)))
+
+    # engine, kernel alone and simulate() end to end
+    pr = engine.prepare(cfg)
+    ser = np.empty((len(pr.t), engine.NCOL))
+    no_eu = np.zeros((0, 4))
+
+    def kernel():
+        engine._run(
+            pr.fp, pr.ip, pr.arm, pr.t, pr.q_ref, pr.dq_ref, pr.ddq_ref, pr.noise, pr.fault,
+            pr.cen, pr.chi_cen, pr.w1, pr.c, ser, 1, no_eu,
+        )  # fmt: skip
+
+    tk = median_time(kernel, 7)
+    rows.append(("numba engine, single (kernel)", tk / k_total))
+    ts_ = median_time(lambda: engine.simulate(cfg), 5)
+    rows.append(("numba engine, single (simulate(), end to end)", ts_ / k_total))
+    res50 = engine.simulate(cfg)
+    checks["engine_IAE_50s_deg_s"] = iae(res50.t, np.degrees(res50.e))
+
+    # C
+    if shutil.which("gcc"):
+        exe = build_c()
+        inp = BUILD / "input_50s.bin"
+        write_c_input(inp, pr)
+        tc, iae_c = run_c(exe, inp, 7)
+        rows.append(("C gcc -O2 (same loop, same inputs)", tc / k_total))
+        checks["C_IAE_50s_deg_s"] = iae_c
+        # the same loop: C on a short trial against the reference implementation itself
+        short = with_timing(cfg, T_REFERENCE)
+        write_c_input(BUILD / "input_short.bin", engine.prepare(short))
+        _, iae_c_short = run_c(exe, BUILD / "input_short.bin", 1)
+        ref_short = ref_simulate(short)
+        iae_ref_short = iae(ref_short.t, np.degrees(ref_short.e))
+        checks["C_vs_reference_IAE_rel_diff"] = abs(iae_c_short - iae_ref_short) / iae_ref_short
+        if checks["C_vs_reference_IAE_rel_diff"] > 1e-9:
+            print(f"WARNING: the C loop's IAE differs from sim.simulate's: {checks}")
+    else:
+        print("gcc not found: C reference skipped")
+
+    # reference python loop
+    short = with_timing(cfg, T_REFERENCE)
+    tr = median_time(lambda: ref_simulate(short), 3)
+    rows.append(
+        ("reference sim.simulate (numpy per step)", tr / round(T_REFERENCE / cfg.timing.Ts))
+    )
+
+    # python-control
+    try:
+        import control  # noqa: F401
+    except ImportError:
+        print("python-control not installed (pip install '.[bench]'): skipped")
+    else:
+        ctl_cfg = with_timing(cfg, T_CONTROL)
+        tpc = median_time(lambda: run_control(ctl_cfg), 3)
+        rows.append(("python-control nlsys + input_output_response", tpc / round(T_CONTROL / 1e-3)))
+        ref_c = ref_simulate(ctl_cfg)
+        iae_ref_c = iae(ref_c.t, np.degrees(ref_c.e))
+        checks["python_control_vs_reference_IAE_rel_diff"] = (
+            abs(run_control(ctl_cfg) - iae_ref_c) / iae_ref_c
+        )
+
+    fastest = min(s for _, s in rows)
+    results = [
+        {
+            "name": name,
+            "us_per_step": round(s * 1e6, 4),
+            "trial_steps_per_s": round(1.0 / s),
+            "ratio_to_fastest": round(s / fastest, 2),
+        }
+        for name, s in rows
+    ]
+    c_row = next((s for n, s in rows if n.startswith("C ")), None)
+    if c_row is not None:
+        checks["engine_kernel_over_C"] = round(tk / k_total / c_row, 3)
+    doc = {
+        "loop": f"{CONFIG.relative_to(ROOT)}:{TRIAL}, T=50 s, Ts=1 ms, 1 RK4 step/sample, "
+        "GRNN (3,3,2,2)=36 + chi (3,3)=9 neurons, sin(atan)",
+        "machine": machine(),
+        "compile": comp,
+        "checks": checks,
+        "results": results,
+    }
+    (HERE / "results.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+
+    w = max(len(r["name"]) for r in results)
+    print(f"\n{'implementation':<{w}}  {'us/step':>9}  {'trial-steps/s':>13}  {'x fastest':>9}")
+    for r in results:
+        print(
+            f"{r['name']:<{w}}  {r['us_per_step']:>9.3f}  {r['trial_steps_per_s']:>13,}  "
+            f"{r['ratio_to_fastest']:>9.2f}"
+        )
+    print(f"\nchecks: {json.dumps(checks)}")
+    print(f"wrote {HERE / 'results.json'} in {time.perf_counter() - t_start:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
