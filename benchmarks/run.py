@@ -220,8 +220,11 @@ def main() -> int:
     t_start = time.perf_counter()
     cfg = next(c for c in load_experiment(CONFIG).trials if c.name == TRIAL)
     k_total = round(cfg.timing.T / cfg.timing.Ts)
-    print(f"loop: {CONFIG.name}:{TRIAL}, T = {cfg.timing.T:g} s, Ts = {cfg.timing.Ts:g} s, "
-          f"{cfg.controller.grnn.points} + {cfg.controller.grnn.chi_points} GRNN neurons")  # fmt: skip
+    grnn = cfg.controller.grnn
+    print(
+        f"loop: {CONFIG.name}:{TRIAL}, T = {cfg.timing.T:g} s, Ts = {cfg.timing.Ts:g} s, "
+        f"{grnn.points} + {grnn.chi_points} GRNN neurons"
+    )
 
     print("compile cost (fresh processes, empty numba cache then filled) ...", flush=True)
     comp = compile_costs()
