@@ -209,8 +209,11 @@ def _comparison(
     own = {"saturation": "saturation.kind", "controller": "controller.kind"}.get(factor)
     conds = [k for k in swept if k != own and k in df.columns and df[k].nunique() > 1]
     pair_on = ["seed", *conds]
-    if factor not in ("variant", "controller") and df["variant"].nunique() > 1:
-        pair_on.insert(0, "variant")
+    # pair within a variant only when variants are not themselves the levels (the paper
+    # configs make each saturation, or each controller, its own base trial)
+    if factor != "variant" and df.groupby("variant")[factor].nunique().max() > 1:
+        if df["variant"].nunique() > 1:
+            pair_on.insert(0, "variant")
     ok = df[df["status"] == "ok"]
     levels = sorted(df[factor].dropna().unique(), key=str)
     unit = df["units"].dropna().iloc[0] if df["units"].notna().any() else ""

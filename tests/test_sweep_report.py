@@ -15,9 +15,12 @@ from scararepro.storage import write_json, write_parquet
 N_REP = 30  # replicates per level (the report's minimum for a conclusive comparison)
 
 
-def fake_sweep(root, name="sat-study", *, tanh_factor=1.01, sat_factor=1.20, b2=(2.0, 5.0)):
+def fake_sweep(
+    root, name="sat-study", *, tanh_factor=1.01, sat_factor=1.20, b2=(2.0, 5.0), by_variant=False
+):
     """A sweep table: IAE = base(seed, b2) * factor(saturation) * (1 + small noise).
 
+    ``by_variant``: each saturation is its own base trial (as in the paper configs).
     With noise sd 0.5 %, tanh at +1 % of sin_atan is within +-5 % (equivalent), sat at
     +20 % is not; sin_atan vs tanh at +8 % in one b2 value breaks similarity only there.
     """
@@ -32,7 +35,8 @@ def fake_sweep(root, name="sat-study", *, tanh_factor=1.01, sat_factor=1.20, b2=
                 ("sat", sat_factor),
             ):
                 rows.append({
-                    "trial_index": i, "trial": f"grnn b2={b} kind={sat} #{s}", "variant": "grnn",
+                    "trial_index": i, "trial": f"grnn b2={b} kind={sat} #{s}",
+                    "variant": sat if by_variant else "grnn",
                     "replicate": s, "seed": s, "saturation.kind": sat, "controller.gains.b2": b,
                     "status": "ok", "reason": None, "diverged_at": None, "config_hash": f"h{i}",
                     "controller": "grnn", "saturation": sat, "units": "deg",
@@ -54,8 +58,9 @@ def sentences(h: str) -> list[str]:
     return [html.unescape(re.sub(r"<[^>]+>", "", p)) for p in found]
 
 
-def test_verdicts_follow_the_constructed_effects(tmp_path):
-    fake_sweep(tmp_path / "runs")
+@pytest.mark.parametrize("by_variant", [False, True])
+def test_verdicts_follow_the_constructed_effects(tmp_path, by_variant):
+    fake_sweep(tmp_path / "runs", by_variant=by_variant)
     h = render(tmp_path / "runs", tmp_path / "fig")
     text = " ".join(sentences(h))
     assert "tanh vs sin_atan: similar accuracy holds over the whole sweep" in text
