@@ -581,13 +581,140 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, s
     return code, last, fallbacks, dqv
 
 
+#: Keys of the compiled metrics, in the order of :func:`_metrics`'s output row.
+METRIC_KEYS = (
+    "IAE", "ITAE", "duration", "e_norm_max", "e_norm_mean", "u_sq_integral", "ITAE_over_IAE",
+    "IAE_1", "rms_e1", "max_abs_e1", "u1_max_abs", "tv_u1_per_s", "chatter_pct_u1",
+    "IAE_2", "rms_e2", "max_abs_e2", "u2_max_abs", "tv_u2_per_s", "chatter_pct_u2",
+)  # fmt: skip
+
+
+@njit(cache=True)
+def _trapz(y, t, n, buf):
+    """``np.trapezoid(y[:n], t[:n])`` in numpy's order (terms, then pairwise sum)."""
+    if n <= 1:
+        return 0.0
+    for k in range(n - 1):
+        buf[k] = (t[k + 1] - t[k]) * (y[k + 1] + y[k]) / 2.0
+    return _pairwise_sum(buf, 0, n - 1)
+
+
+@njit(cache=True)
+def _amax(y, lo, n):
+    """``y[lo:n].max()``, nan if any element is nan (as numpy)."""
+    m = y[lo]
+    for k in range(lo, n):
+        v = y[k]
+        if v != v:
+            return v
+        if v > m:
+            m = v
+    return m
+
+
+@njit(cache=True)
+def _p99(y):
+    """``np.percentile(y, 99.0)`` (method "linear", numpy's lerp), nan if y has a nan."""
+    n = y.shape[0]
+    for k in range(n):
+        if y[k] != y[k]:
+            return y[k]
+    vi = (n - 1) * (99.0 / 100.0)
+    prev = int(math.floor(vi))
+    if vi >= n - 1:
+        return _amax(y, 0, n)
+    a = np.partition(y, prev)
+    lo = a[prev]
+    # the next order statistic is the smallest value after the prev-th one
+    hi = a[prev + 1]
+    for k in range(prev + 1, n):
+        if a[k] < hi:
+            hi = a[k]
+    gamma = vi - prev
+    diff = hi - lo
+    if gamma >= 0.5:
+        return hi - diff * (1 - gamma)
+    return lo + diff * gamma
+
+
+@njit(cache=True)
+def _metrics(t, eu, n, scale, chatter_window, chatter_skip, out):
+    """:func:`scararepro.metrics.compute` of ``t[:n]``, ``e = eu[:n, :2]``, ``u = eu[:n, 2:]``
+    into ``out`` (order :data:`METRIC_KEYS`), with numpy's summation order throughout."""
+    buf = np.empty(max(n - 1, 1))
+    e0 = eu[:n, 0] * scale
+    e1 = eu[:n, 1] * scale
+    dur = t[n - 1] - t[0] if n > 1 else 0.0
+    y = np.abs(e0) + np.abs(e1)
+    en = np.sqrt(e0 * e0 + e1 * e1)
+    out[0] = _trapz(y, t, n, buf)
+    out[1] = _trapz(t[:n] * y, t, n, buf)
+    out[2] = dur
+    out[3] = _amax(en, 0, n)
+    out[4] = _trapz(en, t, n, buf) / dur if dur > 0 else en[0]
+    u0 = eu[:n, 2].copy()
+    u1 = eu[:n, 3].copy()
+    out[5] = _trapz(u0 * u0 + u1 * u1, t, n, buf)
+    out[6] = out[1] / out[0] if out[0] > 0 else np.nan
+    if n > 1:
+        d = np.diff(t[:n])
+        dt = np.median(d)
+    else:
+        dt = 1.0
+    win = max(1, int(np.rint(chatter_window / dt)))
+    k0 = 0
+    while k0 < n and not (t[k0] >= t[0] + chatter_skip):
+        k0 += 1
+    if k0 == n:
+        k0 = 0
+    for j in range(2):
+        e = e0 if j == 0 else e1
+        u = u0 if j == 0 else u1
+        o = 7 + 6 * j
+        out[o] = _trapz(np.abs(e), t, n, buf)
+        out[o + 1] = math.sqrt(_trapz(e * e, t, n, buf) / dur) if dur > 0 else 0.0
+        ae = np.abs(e)
+        out[o + 2] = _amax(ae, 0, n)
+        au = np.abs(u)
+        umax = _amax(au, 0, n)
+        out[o + 3] = umax
+        if dur > 0:
+            for k in range(n - 1):
+                buf[k] = abs(u[k + 1] - u[k])
+            out[o + 4] = _pairwise_sum(buf, 0, n - 1) / dur
+        else:
+            out[o + 4] = 0.0
+        # chattering: 100 P99(|u - movavg(u)|) / max|u| over t >= t0 + chatter_skip
+        hf = np.empty(n - k0)
+        if win <= 1:
+            for k in range(k0, n):
+                hf[k - k0] = 0.0 * u[k]
+        else:
+            c = np.empty(n + 1)
+            c[0] = 0.0
+            for k in range(n):
+                c[k + 1] = c[k] + u[k]
+            hw = win // 2
+            for k in range(k0, n):
+                half = min(min(hw, k), n - 1 - k)
+                lo = k - half
+                hi = k + half + 1
+                hf[k - k0] = abs(u[k] - (c[hi] - c[lo]) / (hi - lo))
+        amp = _p99(hf)
+        out[o + 5] = 100.0 * amp / umax if umax != 0.0 else 0.0
+
+
 @njit(cache=True, parallel=True)
 def _run_batch(
     fp, ip, arm, ref_id, ref_off, t_all, qr_all, dqr_all, ddqr_all, noise_off, noise_all,
     fault_off, fault_all, cen_off, cen_all, chi_off, chi_all, mlp_off, w1_all, c_all,
-    eu_off, eu_all, ser_off, ser_all, dec, status, dqv,
+    eu_off, eu_all, ser_off, ser_all, dec, status, dqv, mpar, mout,
 ):  # fmt: skip
-    """Trials ``0 .. B-1`` in parallel; each reads its slices of the packed inputs."""
+    """Trials ``0 .. B-1`` in parallel; each reads its slices of the packed inputs.
+
+    With ``mout`` of shape (B, len(METRIC_KEYS)), also the metrics of each trial
+    (``mpar[i]`` = units scale, chatter window [s], chatter skip [s]).
+    """
     for i in prange(fp.shape[0]):
         r = ref_id[i]
         lo, hi = ref_off[r], ref_off[r + 1]
@@ -603,6 +730,11 @@ def _run_batch(
         status[i, 1] = last
         status[i, 2] = fb
         dqv[i] = v
+        if mout.shape[0] > 0:
+            _metrics(
+                t_all[lo:hi], eu_all[eu_off[i]:eu_off[i + 1]], last,
+                mpar[i, 0], mpar[i, 1], mpar[i, 2], mout[i],
+            )  # fmt: skip
 
 
 # ----------------------------------------------------------------------------- Python side
@@ -899,6 +1031,40 @@ def simulate_batch(
     )
 
 
+def _python_metrics(c: TrialConfig, t: np.ndarray, eu: np.ndarray) -> dict:
+    return metrics_mod.compute(
+        t, eu[:, 0:2], eu[:, 2:4],
+        units=c.metrics.units, chatter_window=c.metrics.chatter_window,
+        chatter_skip=c.metrics.chatter_skip,
+    )  # fmt: skip
+
+
+_METRICS_MATCH: dict[str, bool] = {}
+
+
+def _compiled_metrics_match() -> bool:
+    """Whether :func:`_metrics` still computes what ``metrics.compute`` does.
+
+    Checked once per process on a small random trial against ``metrics.compute``: the
+    same keys and values to 1e-12 relative. If ``metrics.py`` has changed (a new key, a
+    new formula), the batch computes its metrics with ``metrics.compute`` instead.
+    """
+    if "ok" not in _METRICS_MATCH:
+        rng = np.random.default_rng(0)
+        t = np.arange(3001) * 1e-3
+        eu = np.cumsum(rng.standard_normal((3001, 4)), axis=0) * 1e-3
+        cfg = TrialConfig(name="metrics-check")
+        want = _python_metrics(cfg, t, eu)
+        got = np.zeros(len(METRIC_KEYS))
+        scale = 180.0 / np.pi if cfg.metrics.units == "deg" else 1.0
+        m = cfg.metrics
+        _metrics(t, eu, len(t), scale, m.chatter_window, m.chatter_skip, got)
+        _METRICS_MATCH["ok"] = set(want) == set(METRIC_KEYS) and all(
+            np.isclose(got[i], want[k], rtol=1e-12, atol=0.0) for i, k in enumerate(METRIC_KEYS)
+        )
+    return _METRICS_MATCH["ok"]
+
+
 def _offsets(sizes: list[int]) -> np.ndarray:
     return np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
 
@@ -928,6 +1094,18 @@ def _batch_chunk(cfgs, idx: range, dec: int, metrics_out: list, series_out) -> N
     ser_all = np.empty((int(ser_off[-1]), NCOL))
     status = np.zeros((len(idx), 3), dtype=np.int64)
     dqv = np.zeros(len(idx))
+    compiled = _compiled_metrics_match()
+    mout = np.zeros((len(idx) if compiled else 0, len(METRIC_KEYS)))
+    mpar = np.array(
+        [
+            [
+                180.0 / np.pi if cfgs[i].metrics.units == "deg" else 1.0,
+                cfgs[i].metrics.chatter_window,
+                cfgs[i].metrics.chatter_skip,
+            ]
+            for i in idx
+        ]
+    )
     _run_batch(
         np.stack([p.fp for p in preps]), np.stack([p.ip for p in preps]),
         np.stack([p.arm for p in preps]), ref_id, ref_off, t_all, qr_all, dqr_all, ddqr_all,
@@ -937,18 +1115,17 @@ def _batch_chunk(cfgs, idx: range, dec: int, metrics_out: list, series_out) -> N
         _offsets([len(p.chi_cen) for p in preps]), cat([p.chi_cen for p in preps]),
         _offsets([len(p.w1) for p in preps]), cat([p.w1 for p in preps]),
         cat([p.c for p in preps]), eu_off, eu_all, ser_off, ser_all, dec,
-        status, dqv,
+        status, dqv, mpar, mout,
     )  # fmt: skip
     for n, i in enumerate(idx):
         c, pr = cfgs[i], preps[n]
         code, last, fb = (int(v) for v in status[n])
         eu = eu_all[eu_off[n] : eu_off[n] + last]
         st, when, reason = _status(c, pr.t, code, last, float(dqv[n]))
-        m = metrics_mod.compute(
-            pr.t[:last], eu[:, 0:2], eu[:, 2:4],
-            units=c.metrics.units, chatter_window=c.metrics.chatter_window,
-            chatter_skip=c.metrics.chatter_skip,
-        )  # fmt: skip
+        if compiled:
+            m = {k: float(v) for k, v in zip(METRIC_KEYS, mout[n], strict=True)}
+        else:
+            m = _python_metrics(c, pr.t[:last], eu)
         metrics_out[i] = {
             "trial": c.name, "status": st, "diverged_at": when, "reason": reason,
             "loop_fallbacks": fb, **m,

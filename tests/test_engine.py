@@ -184,13 +184,15 @@ def test_batch_metrics_equal_reference_metrics():
     out2 = engine.simulate_batch(cfgs)  # all in one chunk, in parallel
     assert out.series is None and len(out.metrics) == len(cfgs)
     for cfg, m, m2 in zip(cfgs, out.metrics, out2.metrics, strict=True):
-        want = trial_metrics(cfg, ref_simulate(cfg))
+        ref = ref_simulate(cfg)
+        want = trial_metrics(cfg, ref)
         assert m == m2
         assert m["trial"] == cfg.name
         for k in ("status", "diverged_at", "reason", "loop_fallbacks"):
             assert m[k] == want[k], k
-        for k in ("IAE", "ITAE", "IAE_1", "IAE_2", "u_sq_integral", "e_norm_max"):
-            assert m[k] == pytest.approx(want[k], rel=IAE_RTOL, abs=0), k
+        for k in metrics_mod.compute(ref.t[:3], ref.e[:3], ref.u[:3]):
+            v = want[k]
+            assert m[k] == pytest.approx(v, rel=IAE_RTOL, abs=0, nan_ok=True), k
     assert out.metrics[-1]["status"] == "diverged"
 
 
@@ -246,3 +248,24 @@ def test_run_command_does_not_import_plotting_or_dask(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert "HEAVY=\n" in out.stdout + "\n", out.stdout + out.stderr
     assert (tmp_path / "runs/exp/g/metrics.json").is_file()
+
+
+@pytest.mark.parametrize(
+    "n, units, window, skip",
+    [(3001, "deg", 0.02, 1.0), (3001, "rad", 0.0001, 0.0), (1200, "deg", 0.02, 5.0),
+     (1, "deg", 0.02, 1.0), (2, "rad", 0.02, 0.0)],
+)  # fmt: skip
+def test_compiled_metrics_equal_metrics_compute(n, units, window, skip):
+    """The batch's compiled metrics against metrics.compute, key by key."""
+    rng = np.random.default_rng(n)
+    t = np.arange(n) * 1e-3
+    eu = np.cumsum(rng.standard_normal((n, 4)), axis=0) * 1e-2
+    want = metrics_mod.compute(
+        t, eu[:, :2], eu[:, 2:], units=units, chatter_window=window, chatter_skip=skip
+    )
+    got = np.zeros(len(engine.METRIC_KEYS))
+    scale = 180.0 / np.pi if units == "deg" else 1.0
+    engine._metrics(t, eu, n, scale, window, skip, got)
+    assert set(want) == set(engine.METRIC_KEYS)
+    for i, k in enumerate(engine.METRIC_KEYS):
+        assert got[i] == pytest.approx(want[k], rel=IAE_RTOL, abs=0, nan_ok=True), k
