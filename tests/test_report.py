@@ -258,7 +258,8 @@ def test_claims_and_audit_sections(built, runs):
     assert "table1.grnn_smc" in html and "table2.tanh" in html  # duplicated row found
     assert "Other runs" in html and "other-smoke" in html
     # the logged trial is marked: source column "log" and the row class
-    assert 'class=" logged"' in html or 'class="logged"' in html or " logged" in html
+    row = re.search(r'<tr class="([^"]*)">\s*<td>hw</td><td>([^<]*)</td>', html)
+    assert row is not None and "logged" in row.group(1).split() and row.group(2) == "log"
 
 
 def test_figures_are_byte_identical_across_builds(built, runs, tmp_path):
@@ -414,3 +415,16 @@ def test_model_doc_sections(tmp_path):
         {"level": "3", "heading": "1.1 Sub", "text": "sub text"},
     ]
     assert report.model_doc_sections(tmp_path / "absent.md") == []
+
+
+def test_cli_report_happy_path_and_missing_weasyprint(small_runs, cli, tmp_path, monkeypatch):
+    res = cli("report", small_runs, "-o", tmp_path / "a", "--no-pdf")
+    assert res.exit_code == 0, res.stderr
+    assert (tmp_path / "a" / "index.html").is_file() and not (
+        tmp_path / "a" / "report.pdf"
+    ).exists()
+    monkeypatch.setitem(sys.modules, "weasyprint", None)  # import raises ImportError
+    res = cli("report", small_runs, "-o", tmp_path / "b")
+    assert res.exit_code == 1
+    assert res.stderr.startswith("error: report.pdf not written") and "--no-pdf" in res.stderr
+    assert (tmp_path / "b" / "index.html").is_file()  # the HTML is written before the PDF
