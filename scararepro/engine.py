@@ -712,29 +712,31 @@ def _run_batch(
 ):  # fmt: skip
     """Trials ``0 .. B-1`` in parallel; each reads its slices of the packed inputs.
 
-    With ``mout`` of shape (B, len(METRIC_KEYS)), also the metrics of each trial
-    (``mpar[i]`` = units scale, chatter window [s], chatter skip [s]).
+    The full-resolution ``e, u`` of a trial live in a buffer allocated per iteration
+    (one per thread at a time). With ``mout`` of shape (B, len(METRIC_KEYS)), the
+    metrics of each trial are computed from it (``mpar[i]`` = units scale, chatter window
+    [s], chatter skip [s]); with ``eu_all`` non-empty, it is copied there instead.
     """
     for i in prange(fp.shape[0]):
         r = ref_id[i]
         lo, hi = ref_off[r], ref_off[r + 1]
+        eu = np.empty((hi - lo, 4))
         code, last, fb, v = _run(
             fp[i], ip[i], arm[i], t_all[lo:hi], qr_all[lo:hi], dqr_all[lo:hi],
             ddqr_all[lo:hi], noise_all[noise_off[i]:noise_off[i + 1]],
             fault_all[fault_off[i]:fault_off[i + 1]],
             cen_all[cen_off[i]:cen_off[i + 1]], chi_all[chi_off[i]:chi_off[i + 1]],
             w1_all[mlp_off[i]:mlp_off[i + 1]], c_all[mlp_off[i]:mlp_off[i + 1]],
-            ser_all[ser_off[i]:ser_off[i + 1]], dec, eu_all[eu_off[i]:eu_off[i + 1]],
+            ser_all[ser_off[i]:ser_off[i + 1]], dec, eu,
         )  # fmt: skip
         status[i, 0] = code
         status[i, 1] = last
         status[i, 2] = fb
         dqv[i] = v
         if mout.shape[0] > 0:
-            _metrics(
-                t_all[lo:hi], eu_all[eu_off[i]:eu_off[i + 1]], last,
-                mpar[i, 0], mpar[i, 1], mpar[i, 2], mout[i],
-            )  # fmt: skip
+            _metrics(t_all[lo:hi], eu, last, mpar[i, 0], mpar[i, 1], mpar[i, 2], mout[i])
+        if eu_all.shape[0] > 0:
+            eu_all[eu_off[i] : eu_off[i] + last] = eu[:last]
 
 
 # ----------------------------------------------------------------------------- Python side
@@ -969,7 +971,7 @@ def simulate_batch(
     cfgs: Sequence[TrialConfig],
     store: str = "metrics",
     decimate: int = 10,
-    chunk_bytes: int = 64 * 2**20,
+    chunk_bytes: int = 256 * 2**20,
 ) -> BatchResult:
     """Run many trials with the compiled loop, in parallel over trials (numba ``prange``).
 
@@ -979,12 +981,14 @@ def simulate_batch(
     store : ``"metrics"`` (scalars only) or ``"decimated"`` (also series, every
         ``decimate``-th sample, starting at t = 0).
     decimate : decimation factor of the stored series (>= 1).
-    chunk_bytes : bound on the working memory of one chunk of trials [bytes]. Each trial
-        in flight needs ``(K + 1) x 4 x 8 B`` for the full-resolution ``e, u`` from which
-        the metrics are computed (1.6 MB for 50 s at 1 kHz), plus its noise ``(K + 1) x 4
-        x 8 B`` if noise is on, plus ``7 x 8 B`` per sample of each distinct reference
-        trajectory. Trials run in chunks that fit; at least one trial per chunk. The
-        returned decimated series take ``(K / decimate + 1) x 14 x 8 B`` per trial.
+    chunk_bytes : bound on the inputs held for one chunk of trials [bytes]: ``7 x 8 B``
+        per sample of each distinct reference trajectory (2.8 MB for 50 s at 1 kHz), plus
+        ``(K + 1) x 4 x 8 B`` of pre-drawn noise per trial with noise on (1.6 MB).
+        Trials run in chunks that fit, of equal size, at least one trial each. Besides,
+        each thread holds one trial's full-resolution ``e, u``, ``(K + 1) x 4 x 8 B``,
+        from which the metrics are computed. The returned decimated series take
+        ``(K / decimate + 1) x 14 x 8 B`` per trial (1.1 MB for 50 s, ``decimate=10``).
+        So 10 000 trials of 50 s with ``store="metrics"`` need about 60 MB in all.
 
     Returns
     -------
@@ -1011,20 +1015,18 @@ def simulate_batch(
         check_supported(c)
     metrics_out: list[dict | None] = [None] * len(cfgs)
     series_out: list[SimResult | None] | None = [None] * len(cfgs) if dec else None
-    i = 0
-    while i < len(cfgs):
-        # a chunk: as many trials as fit in chunk_bytes (at least one)
-        used, j = 0, i
-        while j < len(cfgs):
-            n = n_samples(cfgs[j]) + 1
-            noise = cfgs[j].plant.noise
-            need = n * 4 * 8 * (2 if noise.q_std > 0 or noise.dq_std > 0 else 1) + n * 7 * 8
-            if j > i and used + need > chunk_bytes:
-                break
-            used += need
-            j += 1
-        _batch_chunk(cfgs, range(i, j), dec, metrics_out, series_out)
-        i = j
+    # chunks of equal size whose inputs fit in chunk_bytes (a reference counted per trial
+    # as an upper bound, since trials that share one hold it once)
+    fallback = not _compiled_metrics_match()  # then the full e, u are kept for metrics.compute
+    need = []
+    for c in cfgs:
+        n = n_samples(c) + 1
+        noisy = c.plant.noise.q_std > 0 or c.plant.noise.dq_std > 0
+        need.append(n * 8 * (7 + 4 * noisy + 4 * fallback))
+    n_chunks = max(1, -(-sum(need) // max(int(chunk_bytes), 1)))
+    size = min(len(cfgs), -(-len(cfgs) // n_chunks)) if cfgs else 1
+    for i in range(0, len(cfgs), size):
+        _batch_chunk(cfgs, range(i, min(i + size, len(cfgs))), dec, metrics_out, series_out)
     return BatchResult(
         metrics=[m for m in metrics_out if m is not None],
         series=[s for s in series_out if s is not None] if series_out is not None else None,
@@ -1088,13 +1090,13 @@ def _batch_chunk(cfgs, idx: range, dec: int, metrics_out: list, series_out) -> N
     cat = np.concatenate
     t_all = cat([r[0] for r in ref_arrays])
     qr_all, dqr_all, ddqr_all = (cat([r[k] for r in ref_arrays]) for k in (1, 2, 3))
+    compiled = _compiled_metrics_match()
     eu_off = _offsets(lens)
-    eu_all = np.empty((int(eu_off[-1]), 4))
+    eu_all = np.empty((0 if compiled else int(eu_off[-1]), 4))
     ser_off = _offsets(rows)
     ser_all = np.empty((int(ser_off[-1]), NCOL))
     status = np.zeros((len(idx), 3), dtype=np.int64)
     dqv = np.zeros(len(idx))
-    compiled = _compiled_metrics_match()
     mout = np.zeros((len(idx) if compiled else 0, len(METRIC_KEYS)))
     mpar = np.array(
         [
@@ -1120,12 +1122,11 @@ def _batch_chunk(cfgs, idx: range, dec: int, metrics_out: list, series_out) -> N
     for n, i in enumerate(idx):
         c, pr = cfgs[i], preps[n]
         code, last, fb = (int(v) for v in status[n])
-        eu = eu_all[eu_off[n] : eu_off[n] + last]
         st, when, reason = _status(c, pr.t, code, last, float(dqv[n]))
         if compiled:
             m = {k: float(v) for k, v in zip(METRIC_KEYS, mout[n], strict=True)}
         else:
-            m = _python_metrics(c, pr.t[:last], eu)
+            m = _python_metrics(c, pr.t[:last], eu_all[eu_off[n] : eu_off[n] + last])
         metrics_out[i] = {
             "trial": c.name, "status": st, "diverged_at": when, "reason": reason,
             "loop_fallbacks": fb, **m,

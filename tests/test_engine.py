@@ -269,3 +269,16 @@ def test_compiled_metrics_equal_metrics_compute(n, units, window, skip):
     assert set(want) == set(engine.METRIC_KEYS)
     for i, k in enumerate(engine.METRIC_KEYS):
         assert got[i] == pytest.approx(want[k], rel=IAE_RTOL, abs=0, nan_ok=True), k
+
+
+def test_batch_falls_back_to_metrics_compute_when_metrics_py_changes(monkeypatch):
+    """If the compiled metrics no longer match metrics.compute, the batch uses the latter."""
+    cfgs = [cfg_of(name="a"), cfg_of(name="b", plant={"dq_max": 0.6})]
+    compiled = engine.simulate_batch(cfgs).metrics
+    monkeypatch.setitem(engine._METRICS_MATCH, "ok", False)
+    python = engine.simulate_batch(cfgs).metrics
+    for m, p in zip(compiled, python, strict=True):
+        assert m.keys() == p.keys()
+        for k in engine.METRIC_KEYS:
+            assert m[k] == pytest.approx(p[k], rel=IAE_RTOL, abs=0, nan_ok=True), k
+        assert (m["status"], m["reason"]) == (p["status"], p["reason"])
