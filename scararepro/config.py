@@ -226,6 +226,36 @@ class MLPConfig(_Model):
     seed: int = 0
 
 
+class RobustAdaptation(_Model):
+    """Robust modification of the weight laws (29)-(30) (Ioannou & Sun, *Robust Adaptive
+    Control*, 1996, ch. 8). With ``dW = gain * dt * (regressor x s)`` the nominal step:
+
+    * ``none``: ``W += dW`` (the paper's laws, unchanged);
+    * ``sigma`` (sigma-modification): ``W += dW - gain dt sigma W`` (leakage [1/s]);
+    * ``emod`` (e-modification): ``W += dW - gain dt nu ||s|| W``;
+    * ``deadzone``: no update at all while ``max_i |r_i| < d0`` [rad/s];
+    * ``projection``: ``W += dW``, then ``W`` is scaled back onto ``||W||_F <= bound``
+      (each weight array separately).
+
+    Applies to the GRNN weights and to the MLP's output weights (its hidden layer keeps
+    plain backpropagation, except under ``deadzone``, which stops every update).
+    """
+
+    kind: Literal["none", "sigma", "emod", "deadzone", "projection"] = "none"
+    sigma: NonNeg = 0.0
+    nu: NonNeg = 0.0
+    d0: NonNeg = 0.0
+    bound: Pos | None = None
+
+    @model_validator(mode="after")
+    def _needs(self) -> RobustAdaptation:
+        need = {"sigma": "sigma", "emod": "nu", "deadzone": "d0", "projection": "bound"}
+        key = need.get(self.kind)
+        if key is not None and not getattr(self, key):
+            raise ValueError(f"robust kind {self.kind!r} needs {key} > 0")
+        return self
+
+
 class ControllerConfig(_Model):
     kind: Literal["smc", "grnn", "mlp"] = "grnn"
     #: ``paper``: eq. (13) as printed (closed loop eq. 14); ``textbook``: also cancels alpha*de.
@@ -239,6 +269,11 @@ class ControllerConfig(_Model):
     adaptation_signal: Literal["saturation", "sin_atan"] = "saturation"
     grnn: GRNNConfig = GRNNConfig()
     mlp: MLPConfig = MLPConfig()
+    #: Robust adaptation (issue 6). Left out of the dump (and the config hash) when
+    #: ``kind`` is ``none``, so configs and results written before it keep their hashes.
+    robust: RobustAdaptation = Field(
+        default=RobustAdaptation(), exclude_if=lambda v: v.kind == "none"
+    )
 
 
 class SaturationConfig(_Model):

@@ -25,7 +25,7 @@ from typing import Protocol
 
 import numpy as np
 
-from scararepro.config import ControllerConfig, GRNNConfig, MLPConfig
+from scararepro.config import ControllerConfig, GRNNConfig, MLPConfig, RobustAdaptation
 from scararepro.model import ArmParams, bias, mass_matrix, nominal_params
 from scararepro.saturation import SATURATIONS, SaturationFn
 
@@ -62,6 +62,25 @@ class NoObserver:
         return 0.0, 0.0
 
 
+def adapt(w: np.ndarray, step: np.ndarray, gain: float, dt: float, rb, s: np.ndarray) -> None:
+    """Apply one weight step ``step`` (the nominal ``gain dt regressor s``) to ``w`` in place,
+    with the robust modification ``rb`` (:class:`scararepro.config.RobustAdaptation`).
+
+    ``kind = none`` is exactly ``w += step``. ``deadzone`` is applied by the caller (no
+    update at all inside the zone), so here it is the nominal step.
+    """
+    if rb.kind == "sigma":
+        w += step - (dt * gain * rb.sigma) * w
+    elif rb.kind == "emod":
+        w += step - (dt * gain * rb.nu * float(np.linalg.norm(s))) * w
+    else:
+        w += step
+        if rb.kind == "projection":
+            n = float(np.linalg.norm(w))
+            if n > rb.bound:
+                w *= rb.bound / n
+
+
 def _grid(lo: np.ndarray, hi: np.ndarray, points: tuple[int, ...], margin: float):
     """Centres (in scaled units) and the scale per coordinate of a regular grid."""
     span = np.maximum(hi - lo, 1e-6)
@@ -96,6 +115,7 @@ class GRNNObserver:
     hi: np.ndarray
     b3: float
     b4: float
+    robust: RobustAdaptation = field(default_factory=RobustAdaptation)
     centres: np.ndarray = field(init=False)
     origin: np.ndarray = field(init=False)
     scale: np.ndarray = field(init=False)
@@ -131,12 +151,12 @@ class GRNNObserver:
 
     def update(self, s: np.ndarray, qbar: np.ndarray, u: np.ndarray, dt: float) -> None:
         # eq. (29): d/dt W_MN[:, i] = b3 s_i Psi ; eq. (30): d/dt W_M[:, i, j] = b4 s_i chi u_j
-        self.w_mn += dt * self.b3 * np.outer(self.psi(qbar), s)
+        adapt(self.w_mn, dt * self.b3 * np.outer(self.psi(qbar), s), self.b3, dt, self.robust, s)
         g = dt * self.b4 * np.einsum("k,i,j->kij", self.chi(qbar[:2]), s, u)
         if self.cfg.input_coupling == "diagonal":
             g[:, 0, 1] = 0.0
             g[:, 1, 0] = 0.0
-        self.w_m += g
+        adapt(self.w_m, g, self.b4, dt, self.robust, s)
 
     def weight_norms(self) -> tuple[float, float]:
         return float(np.linalg.norm(self.w_mn)), float(np.linalg.norm(self.w_m))
@@ -156,6 +176,7 @@ class MLPObserver:
     hi: np.ndarray
     b3: float
     b4: float
+    robust: RobustAdaptation = field(default_factory=RobustAdaptation)
     w1: np.ndarray = field(init=False)
     c: np.ndarray = field(init=False)
     wa: np.ndarray = field(init=False)
@@ -186,8 +207,8 @@ class MLPObserver:
         x, h = self._hidden(qbar)
         # sensitivity of s^T delta^ to h, before the output weights move
         dh = self.wa @ s + np.einsum("kij,i,j->k", self.wb, s, u)
-        self.wa += dt * self.b3 * np.outer(h, s)
-        self.wb += dt * self.b4 * np.einsum("k,i,j->kij", h, s, u)
+        adapt(self.wa, dt * self.b3 * np.outer(h, s), self.b3, dt, self.robust, s)
+        adapt(self.wb, dt * self.b4 * np.einsum("k,i,j->kij", h, s, u), self.b4, dt, self.robust, s)
         if self.cfg.hidden_gain > 0.0:
             th = h / self.feature_scale  # the unscaled tanh activations
             g = dt * self.cfg.hidden_gain * dh * self.feature_scale * (1.0 - th * th)
@@ -202,8 +223,10 @@ ObserverFactory = Callable[[ControllerConfig, np.ndarray, np.ndarray], Observer]
 
 CONTROLLERS: dict[str, ObserverFactory] = {
     "smc": lambda cfg, lo, hi: NoObserver(),
-    "grnn": lambda cfg, lo, hi: GRNNObserver(cfg.grnn, lo, hi, cfg.gains.b3, cfg.gains.b4),
-    "mlp": lambda cfg, lo, hi: MLPObserver(cfg.mlp, lo, hi, cfg.gains.b3, cfg.gains.b4),
+    "grnn": lambda cfg, lo, hi: GRNNObserver(
+        cfg.grnn, lo, hi, cfg.gains.b3, cfg.gains.b4, cfg.robust
+    ),
+    "mlp": lambda cfg, lo, hi: MLPObserver(cfg.mlp, lo, hi, cfg.gains.b3, cfg.gains.b4, cfg.robust),
 }
 
 
@@ -278,6 +301,8 @@ class SMC:
         else:
             u = v - m @ (a + b @ self.u_prev)
         dhat = a + b @ u if not fallback and self.cfg.loop == "solve" else a + b @ self.u_prev
-        self.observer.update(self.adapt_sat(g.b2 * r), qbar, u, dt)
+        rb = self.cfg.robust
+        if not (rb.kind == "deadzone" and float(np.max(np.abs(r))) < rb.d0):
+            self.observer.update(self.adapt_sat(g.b2 * r), qbar, u, dt)
         self.u_prev = u
         return ControlOutput(u=u, delta_hat=dhat, loop_fallback=fallback)

@@ -97,7 +97,7 @@ def find_sweeps(runs_dir: Path) -> list[tuple[Path, dict, pd.DataFrame]]:
     from scararepro.storage import MANIFEST, ResultsError, read_json
     from scararepro.sweep import SWEEP_TABLE
 
-    out = []
+    out: list[tuple[Path, dict, pd.DataFrame]] = []
     runs_dir = Path(runs_dir)
     if not runs_dir.is_dir():
         return out
@@ -150,7 +150,7 @@ def _band_figure(df: pd.DataFrame, x: str, labels: Sequence[str], title: str):
         xs, m, lo, hi = [], [], [], []
         for xv, gg in g.groupby(x, sort=True):
             ci = mean_ci(gg[METRIC].to_numpy(float))
-            xs.append(float(xv))
+            xs.append(float(xv))  # type: ignore[arg-type]
             m.append(ci.mean)
             lo.append(ci.low if np.isfinite(ci.low) else ci.mean)
             hi.append(ci.high if np.isfinite(ci.high) else ci.mean)
@@ -292,7 +292,7 @@ def _comparison(
                     sub = [x for x in pairwise(g, factor, METRIC, pair_on)
                            if (x.a, x.b) == (c.a, c.b)]  # fmt: skip
                     if sub and sub[0].test.n >= 2:
-                        vals.append(float(v))
+                        vals.append(float(v))  # type: ignore[arg-type]
                         oks.append(sub[0].test.equivalent)
                 if vals:
                     per.append(f"over {k} it holds {_ranges(vals, oks)}")

@@ -133,12 +133,14 @@ class Dist(_Spec):
     def draw(self, rng: np.random.Generator, n: int) -> list[Any]:
         """``n`` draws as plain Python values."""
         if self.dist == "uniform":
+            assert self.low is not None and self.high is not None
             return [float(v) for v in rng.uniform(self.low, self.high, n)]
         if self.dist == "loguniform":
             assert self.low is not None and self.high is not None
             lo, hi = math.log(self.low), math.log(self.high)
             return [float(v) for v in np.exp(rng.uniform(lo, hi, n))]
         if self.dist == "normal":
+            assert self.mean is not None and self.std is not None
             return [float(v) for v in rng.normal(self.mean, self.std, n)]
         assert self.values is not None
         idx = rng.integers(0, len(self.values), n)
@@ -170,7 +172,7 @@ class SweepSpec(_Spec):
     @model_validator(mode="after")
     def _consistent(self) -> SweepSpec:
         seen: dict[str, str] = {}
-        parts = [("grid", self.grid), ("zip", self.zip)]
+        parts: list[tuple[str, Mapping[str, Any]]] = [("grid", self.grid), ("zip", self.zip)]
         if self.random is not None:
             parts.append(("random.params", self.random.params))
         for part, keys in parts:
@@ -827,7 +829,7 @@ def summary_table(sw: Sweep, table_path: Path):
     units = df["units"].dropna().iloc[0] if df["units"].notna().any() else ""
     for vals, g in df.groupby(keys, sort=False, dropna=False):
         vals = vals if isinstance(vals, tuple) else (vals,)
-        ok = g.loc[g["status"] == "ok", "IAE"].to_numpy(dtype=float) if "IAE" in g else []
+        ok = g.loc[g["status"] == "ok", "IAE"].to_numpy(dtype=float) if "IAE" in g else np.zeros(0)
         if len(ok) >= 2:
             ci = mean_ci(ok)
             iae = f"{ci.mean:.4g} [{ci.low:.4g}, {ci.high:.4g}] {units}·s"
