@@ -2,8 +2,9 @@
 # sigma-modification, e-modification, dead zone and projection against the paper's laws
 # (kind none), for GRNN-SMC and MLP-SMC, under sensor noise and the payload change at 10 s.
 # 2 controllers x 5 laws x 6 replicates = 60 trials of T = 20 s.
-# Expected runtime: ~2 min on 2 cores: only kind none runs on the compiled engine; the
-# robust options run on the reference loop (~3 s per trial), which the engine does not cover.
+# Expected runtime: ~4 min on 2 cores (measured 3.8 min on a loaded machine): only kind none
+# runs on the compiled engine; the robust options run on the reference loop (~3 s per
+# trial), which the engine does not cover.
 base: ../paper/exp1-controllers.yaml
 description: >-
   Robust adaptation (sigma-mod, e-mod, dead zone, projection) vs the paper's laws, for
