@@ -45,6 +45,7 @@ TRIAL = "grnn_smc"
 BATCH = 16  # trials in the batch benchmark
 T_REFERENCE = 2.0  # [s] simulated by the reference loop
 T_CONTROL = 1.0  # [s] simulated by python-control
+REPEATS_FAST = 9  # repeats of the 50 s kernel and C runs (medians)
 
 
 def median_time(fn, repeats: int) -> float:
@@ -261,7 +262,19 @@ def main() -> int:
             pr.cen, pr.chi_cen, pr.w1, pr.c, ser, 1, no_eu,
         )  # fmt: skip
 
-    tk = median_time(kernel, 7)
+    # kernel and C alternate, repeat by repeat, so that background load hits both alike
+    have_c = shutil.which("gcc") is not None
+    if have_c:
+        exe = build_c()
+        inp = BUILD / "input_50s.bin"
+        write_c_input(inp, pr)
+    t_kernel, t_c = [], []
+    for _ in range(REPEATS_FAST):
+        t_kernel.append(median_time(kernel, 1))
+        if have_c:
+            tc1, iae_c = run_c(exe, inp, 1)
+            t_c.append(tc1)
+    tk = statistics.median(t_kernel)
     rows.append(("numba engine, single (kernel)", tk / k_total))
     ts_ = median_time(lambda: engine.simulate(cfg), 5)
     rows.append(("numba engine, single (simulate(), end to end)", ts_ / k_total))
@@ -269,12 +282,8 @@ def main() -> int:
     checks["engine_IAE_50s_deg_s"] = iae(res50.t, np.degrees(res50.e))
 
     # C
-    if shutil.which("gcc"):
-        exe = build_c()
-        inp = BUILD / "input_50s.bin"
-        write_c_input(inp, pr)
-        tc, iae_c = run_c(exe, inp, 7)
-        rows.append(("C gcc -O2 (same loop, same inputs)", tc / k_total))
+    if have_c:
+        rows.append(("C gcc -O2 (same loop, same inputs)", statistics.median(t_c) / k_total))
         checks["C_IAE_50s_deg_s"] = iae_c
         # the same loop: C on a short trial against the reference implementation itself
         short = with_timing(cfg, T_REFERENCE)

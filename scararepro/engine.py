@@ -2,30 +2,42 @@
 
 This module is a second implementation of the reference loop (``sim.simulate`` with
 ``controllers.SMC`` and its ``NoObserver`` / ``GRNNObserver`` / ``MLPObserver``), written
-as scalar code in one ``@njit(cache=True)`` kernel. Everything that is not the per-sample
-recursion is done in Python with the reference's own code and passed in as arrays:
+as scalar code in one ``@njit(cache=True)`` kernel, :func:`_run`. Everything that is not
+the per-sample recursion is done in Python with the reference's own code and passed in
+as arrays:
 
 * the reference trajectory (``trajectories.reference``) on the sample grid;
-* the observer's structure (GRNN centres, origins, scales; MLP initial weights) taken
-  from the reference classes' ``__post_init__`` (an ``SMC`` is built and read);
+* the observer's structure (GRNN centres, origins, scales; MLP initial weights and
+  feature scale) read from an ``SMC`` built exactly as the reference builds it;
 * the measurement noise, drawn with ``numpy.random.default_rng(seed)`` as a
-  ``(K + 1, 4)`` array, the same stream the reference draws one ``standard_normal(4)``
-  per sample from.
+  ``(K + 1, 4)`` array: the reference draws one ``standard_normal(4)`` per measurement
+  taken, the same stream; the kernel consumes one row per measurement taken;
+* the communication-fault mask, ``sim.fault_mask``.
 
 The contract is ``tests/test_engine.py``: IAE equal to the reference's to 1e-12 relative
-and series to ~1e-10 absolute, for every controller, saturation and loop option. The two
-implementations differ only in floating-point summation order (numpy's matmul / einsum
-/ BLAS versus plain loops), i.e. at the 1e-16 level per operation.
+and series to 1e-10 absolute, for every controller x saturation x law form x loop mode
+and every option. The two implementations differ only in the summation order inside
+numpy's matmul / einsum / BLAS (the kernel uses plain loops), a few ulp per sample.
 
-Any option the kernel does not implement (a user-registered saturation, an observer
-class other than the three, a config key added after this module that is not at its
-default) raises :class:`EngineUnsupported`; :func:`run` with ``engine="auto"`` then falls
-back to the reference.
+Options the kernel does not implement (a user-registered saturation, an observer class
+other than the three, a config key added to the schema after this module and set away
+from its default) raise :class:`EngineUnsupported`; :func:`run` with ``engine="auto"``
+then falls back to the reference.
+
+:func:`simulate_batch` runs many trials in a ``prange`` loop (numba ``parallel=True``,
+all cores) and computes their metrics in the same compiled loop (:func:`_metrics`, equal
+to ``metrics.compute`` to 1e-12; checked once per process, else ``metrics.compute`` is
+used).
+
+Cost. Compilation is cached on disk (``__pycache__``): the first use in a checkout
+compiles the single-trial kernel in ~5-8 s and the batch kernel in ~10-15 s more; later
+processes load both in ~0.5 s (plus ~0.5 s to import numba). Warm, one sample of the
+paper's GRNN-SMC (45 neurons) takes ~1 us, like the same loop in C at ``gcc -O2``.
 
 Memory: a single trial holds its series, ``(K + 1) x 14`` float64 plus the reference
-``(K + 1) x 7``: a 50 s trial at 1 kHz is 50 001 x 21 x 8 B = 8.4 MB (about 12 MB with the
-noise array and the :class:`~scararepro.sim.SimResult` copies). :func:`simulate_batch`
-bounds its working memory by ``chunk_bytes``, see there.
+``(K + 1) x 7``: a 50 s trial at 1 kHz is 50 001 x 21 x 8 B = 8.4 MB (the returned
+:class:`~scararepro.sim.SimResult` arrays are 7.6 MB). :func:`simulate_batch` states its
+bound in its docstring.
 
 Examples
 --------
@@ -43,6 +55,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -613,8 +626,47 @@ def _amax(y, lo, n):
 
 
 @njit(cache=True)
+def _select(a, k):
+    """Rearrange ``a`` (no nans) so that ``a[k]`` is its k-th smallest value, every
+    element before it ``<=`` and every one after it ``>=`` (quickselect, in place)."""
+    lo = 0
+    hi = a.shape[0] - 1
+    while lo < hi:
+        mid = (lo + hi) // 2
+        # median of three as pivot
+        if a[mid] < a[lo]:
+            a[mid], a[lo] = a[lo], a[mid]
+        if a[hi] < a[lo]:
+            a[hi], a[lo] = a[lo], a[hi]
+        if a[hi] < a[mid]:
+            a[hi], a[mid] = a[mid], a[hi]
+        pivot = a[mid]
+        i = lo
+        j = hi
+        while i <= j:
+            while a[i] < pivot:
+                i += 1
+            while a[j] > pivot:
+                j -= 1
+            if i <= j:
+                a[i], a[j] = a[j], a[i]
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
+        else:
+            break
+    return a[k]
+
+
+@njit(cache=True)
 def _p99(y):
-    """``np.percentile(y, 99.0)`` (method "linear", numpy's lerp), nan if y has a nan."""
+    """``np.percentile(y, 99.0)`` (method "linear", numpy's lerp), nan if y has a nan.
+
+    Reorders ``y``.
+    """
     n = y.shape[0]
     for k in range(n):
         if y[k] != y[k]:
@@ -623,13 +675,11 @@ def _p99(y):
     prev = int(math.floor(vi))
     if vi >= n - 1:
         return _amax(y, 0, n)
-    a = np.partition(y, prev)
-    lo = a[prev]
-    # the next order statistic is the smallest value after the prev-th one
-    hi = a[prev + 1]
+    lo = _select(y, prev)
+    hi = y[prev + 1]  # the next order statistic: the smallest value after the prev-th
     for k in range(prev + 1, n):
-        if a[k] < hi:
-            hi = a[k]
+        if y[k] < hi:
+            hi = y[k]
     gamma = vi - prev
     diff = hi - lo
     if gamma >= 0.5:
@@ -638,68 +688,94 @@ def _p99(y):
 
 
 @njit(cache=True)
+def _median_diff(t, n):
+    """``np.median(np.diff(t[:n]))`` (nan-free input)."""
+    m = n - 1
+    d = np.empty(m)
+    for k in range(m):
+        d[k] = t[k + 1] - t[k]
+    if m % 2 == 1:
+        return _select(d, m // 2)
+    hi = _select(d, m // 2)
+    lo = d[0]
+    for k in range(m // 2):  # the largest value before the (m/2)-th
+        if d[k] > lo:
+            lo = d[k]
+    return (lo + hi) / 2.0
+
+
+@njit(cache=True)
 def _metrics(t, eu, n, scale, chatter_window, chatter_skip, out):
     """:func:`scararepro.metrics.compute` of ``t[:n]``, ``e = eu[:n, :2]``, ``u = eu[:n, 2:]``
     into ``out`` (order :data:`METRIC_KEYS`), with numpy's summation order throughout."""
     buf = np.empty(max(n - 1, 1))
-    e0 = eu[:n, 0] * scale
-    e1 = eu[:n, 1] * scale
+    e = np.empty((2, n))
+    u = np.empty((2, n))
+    y = np.empty(n)
+    w = np.empty(n)
+    for k in range(n):
+        e[0, k] = eu[k, 0] * scale
+        e[1, k] = eu[k, 1] * scale
+        u[0, k] = eu[k, 2]
+        u[1, k] = eu[k, 3]
     dur = t[n - 1] - t[0] if n > 1 else 0.0
-    y = np.abs(e0) + np.abs(e1)
-    en = np.sqrt(e0 * e0 + e1 * e1)
+    for k in range(n):
+        y[k] = abs(e[0, k]) + abs(e[1, k])
     out[0] = _trapz(y, t, n, buf)
-    out[1] = _trapz(t[:n] * y, t, n, buf)
+    for k in range(n):
+        w[k] = t[k] * y[k]
+    out[1] = _trapz(w, t, n, buf)
     out[2] = dur
-    out[3] = _amax(en, 0, n)
-    out[4] = _trapz(en, t, n, buf) / dur if dur > 0 else en[0]
-    u0 = eu[:n, 2].copy()
-    u1 = eu[:n, 3].copy()
-    out[5] = _trapz(u0 * u0 + u1 * u1, t, n, buf)
+    for k in range(n):
+        w[k] = math.sqrt(e[0, k] * e[0, k] + e[1, k] * e[1, k])
+    out[3] = _amax(w, 0, n)
+    out[4] = _trapz(w, t, n, buf) / dur if dur > 0 else w[0]
+    for k in range(n):
+        w[k] = u[0, k] * u[0, k] + u[1, k] * u[1, k]
+    out[5] = _trapz(w, t, n, buf)
     out[6] = out[1] / out[0] if out[0] > 0 else np.nan
-    if n > 1:
-        d = np.diff(t[:n])
-        dt = np.median(d)
-    else:
-        dt = 1.0
+    dt = _median_diff(t, n) if n > 1 else 1.0
     win = max(1, int(np.rint(chatter_window / dt)))
     k0 = 0
     while k0 < n and not (t[k0] >= t[0] + chatter_skip):
         k0 += 1
     if k0 == n:
         k0 = 0
+    c = np.empty(n + 1)
+    hf = np.empty(n - k0)
     for j in range(2):
-        e = e0 if j == 0 else e1
-        u = u0 if j == 0 else u1
         o = 7 + 6 * j
-        out[o] = _trapz(np.abs(e), t, n, buf)
-        out[o + 1] = math.sqrt(_trapz(e * e, t, n, buf) / dur) if dur > 0 else 0.0
-        ae = np.abs(e)
-        out[o + 2] = _amax(ae, 0, n)
-        au = np.abs(u)
-        umax = _amax(au, 0, n)
+        for k in range(n):
+            y[k] = abs(e[j, k])
+        out[o] = _trapz(y, t, n, buf)
+        out[o + 2] = _amax(y, 0, n)
+        for k in range(n):
+            w[k] = e[j, k] * e[j, k]
+        out[o + 1] = math.sqrt(_trapz(w, t, n, buf) / dur) if dur > 0 else 0.0
+        for k in range(n):
+            w[k] = abs(u[j, k])
+        umax = _amax(w, 0, n)
         out[o + 3] = umax
         if dur > 0:
             for k in range(n - 1):
-                buf[k] = abs(u[k + 1] - u[k])
+                buf[k] = abs(u[j, k + 1] - u[j, k])
             out[o + 4] = _pairwise_sum(buf, 0, n - 1) / dur
         else:
             out[o + 4] = 0.0
         # chattering: 100 P99(|u - movavg(u)|) / max|u| over t >= t0 + chatter_skip
-        hf = np.empty(n - k0)
         if win <= 1:
             for k in range(k0, n):
-                hf[k - k0] = 0.0 * u[k]
+                hf[k - k0] = abs(u[j, k] - u[j, k])
         else:
-            c = np.empty(n + 1)
             c[0] = 0.0
             for k in range(n):
-                c[k + 1] = c[k] + u[k]
+                c[k + 1] = c[k] + u[j, k]
             hw = win // 2
             for k in range(k0, n):
                 half = min(min(hw, k), n - 1 - k)
                 lo = k - half
                 hi = k + half + 1
-                hf[k - k0] = abs(u[k] - (c[hi] - c[lo]) / (hi - lo))
+                hf[k - k0] = abs(u[j, k] - (c[hi] - c[lo]) / (hi - lo))
         amp = _p99(hf)
         out[o + 5] = 100.0 * amp / umax if umax != 0.0 else 0.0
 
@@ -1108,17 +1184,18 @@ def _batch_chunk(cfgs, idx: range, dec: int, metrics_out: list, series_out) -> N
             for i in idx
         ]
     )
-    _run_batch(
-        np.stack([p.fp for p in preps]), np.stack([p.ip for p in preps]),
-        np.stack([p.arm for p in preps]), ref_id, ref_off, t_all, qr_all, dqr_all, ddqr_all,
-        _offsets([len(p.noise) for p in preps]), cat([p.noise for p in preps]),
-        _offsets([len(p.fault) for p in preps]), cat([p.fault for p in preps]),
-        _offsets([len(p.cen) for p in preps]), cat([p.cen for p in preps]),
-        _offsets([len(p.chi_cen) for p in preps]), cat([p.chi_cen for p in preps]),
-        _offsets([len(p.w1) for p in preps]), cat([p.w1 for p in preps]),
-        cat([p.c for p in preps]), eu_off, eu_all, ser_off, ser_all, dec,
-        status, dqv, mpar, mout,
-    )  # fmt: skip
+    with numba.parallel_chunksize(1):  # trials to threads one at a time: lengths may differ
+        _run_batch(
+            np.stack([p.fp for p in preps]), np.stack([p.ip for p in preps]),
+            np.stack([p.arm for p in preps]), ref_id, ref_off, t_all, qr_all, dqr_all, ddqr_all,
+            _offsets([len(p.noise) for p in preps]), cat([p.noise for p in preps]),
+            _offsets([len(p.fault) for p in preps]), cat([p.fault for p in preps]),
+            _offsets([len(p.cen) for p in preps]), cat([p.cen for p in preps]),
+            _offsets([len(p.chi_cen) for p in preps]), cat([p.chi_cen for p in preps]),
+            _offsets([len(p.w1) for p in preps]), cat([p.w1 for p in preps]),
+            cat([p.c for p in preps]), eu_off, eu_all, ser_off, ser_all, dec,
+            status, dqv, mpar, mout,
+        )  # fmt: skip
     for n, i in enumerate(idx):
         c, pr = cfgs[i], preps[n]
         code, last, fb = (int(v) for v in status[n])

@@ -282,3 +282,13 @@ def test_batch_falls_back_to_metrics_compute_when_metrics_py_changes(monkeypatch
         for k in engine.METRIC_KEYS:
             assert m[k] == pytest.approx(p[k], rel=IAE_RTOL, abs=0, nan_ok=True), k
         assert (m["status"], m["reason"]) == (p["status"], p["reason"])
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 10, 101, 1000, 4096])
+def test_order_statistics_equal_numpy(n):
+    """The compiled P99 and median (quickselect) against numpy, with ties."""
+    rng = np.random.default_rng(n)
+    for a in (rng.standard_normal(n), np.round(rng.standard_normal(n), 1), np.ones(n)):
+        assert engine._p99(a.copy()) == np.percentile(a, 99.0)
+        t = np.concatenate([[0.0], np.cumsum(np.abs(a) + 1e-3)])
+        assert engine._median_diff(t, len(t)) == np.median(np.diff(t))
