@@ -101,7 +101,11 @@ F_CHIOFF = 31  # GRNN chi origin (2)
 F_CHISCALE = 33  # GRNN chi spacing (2)
 F_DETMIN = 35  # controllers.LOOP_DET_MIN (passed at run time, not frozen in the cache)
 F_FSCALE = 36  # MLP feature scale (MLPObserver.feature_scale)
-NF = 37
+F_RSIGMA = 37  # robust adaptation: sigma-modification leakage [1/s]
+F_RNU = 38  # robust adaptation: e-modification gain
+F_RD0 = 39  # robust adaptation: dead zone on max |r_i| [rad/s]
+F_RBOUND = 40  # robust adaptation: projection bound on ||W||_F
+NF = 41
 
 # Integer parameters (array ``ip``).
 I_K = 0  # K = round(T / Ts)
@@ -115,7 +119,12 @@ I_DIAG = 7  # GRNN input_coupling diagonal
 I_NOISE = 8  # noise enabled (the noise array has K + 1 rows)
 I_UMAX = 9  # u_max enabled
 I_STALE = 10  # faults hold the measurement (1) or the command (0)
-NI = 11
+I_ROBUST = 11  # robust adaptation kind (R_* codes)
+NI = 12
+
+#: Codes of config.RobustAdaptation.kind.
+R_NONE, R_SIGMA, R_EMOD, R_DEADZONE, R_PROJECTION = 0, 1, 2, 3, 4
+_ROBUST_CODES = {"none": 0, "sigma": 1, "emod": 2, "deadzone": 3, "projection": 4}
 
 # Rows of the parameter matrix ``arm`` (3 x 11): controller model, plant before, after.
 ARM_FIELDS = ("a", "b", "d", "c11", "c12", "c21", "v1", "v2", "fc1", "fc2", "coulomb_width")
@@ -155,7 +164,7 @@ KNOWN_KEYS = frozenset(
         "trajectory.initial_error", "trajectory.initial_velocity_error",
         "trajectory.link_lengths", "trajectory.omega", "trajectory.phase",
         "trajectory.smooth_start", "trajectory.space", "faults.rate", "faults.hold_samples",
-        "faults.target", "faults.seed",
+        "faults.target", "faults.seed", "controller.robust",
     }
 )  # fmt: skip
 
@@ -269,6 +278,19 @@ def _norm_gauss(x, cen, spread, out):
 
 
 @njit(cache=True)
+def _project(w, bound):
+    """Scale ``w`` back onto ``||w||_2 <= bound`` in place (projection modification)."""
+    n2 = 0.0
+    for k in range(w.shape[0]):
+        n2 += w[k] * w[k]
+    n = math.sqrt(n2)
+    if n > bound:
+        f = bound / n
+        for k in range(w.shape[0]):
+            w[k] *= f
+
+
+@njit(cache=True)
 def _sign(x):
     if x > 0.0:
         return 1.0
@@ -347,6 +369,8 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, s
     hgain = fp[F_HGAIN]
     detmin = fp[F_DETMIN]
     fscale = fp[F_FSCALE]
+    rkind = ip[I_ROBUST]
+    rsigma, rnu, rd0, rbound = fp[F_RSIGMA], fp[F_RNU], fp[F_RD0], fp[F_RBOUND]
     model = arm[0]
     if kind == 1:
         na = cen.shape[0]
@@ -482,34 +506,65 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, s
             dh1 = a1 + (bb10 * up0 + bb11 * up1)
             u0 = v0 - (m00 * dh0 + m01 * dh1)
             u1 = v1 - (m01 * dh0 + m11 * dh1)
-        # adaptation (eqs. 29-30, forward Euler), with the unclipped u
+        # adaptation (eqs. 29-30, forward Euler), with the unclipped u, and the robust
+        # modification of config.RobustAdaptation (controllers.adapt)
         s0 = _sat(asatc, b2 * r0)
         s1 = _sat(asatc, b2 * r1)
-        if kind == 2:
+        if not (rkind == R_DEADZONE and abs(r0) < rd0 and abs(r1) < rd0):
+            if kind == 2:
+                for j in range(na):
+                    dh[j] = (wa[j, 0] * s0 + wa[j, 1] * s1) + (
+                        wb[j, 0, 0] * s0 * u0
+                        + wb[j, 0, 1] * s0 * u1
+                        + wb[j, 1, 0] * s1 * u0
+                        + wb[j, 1, 1] * s1 * u1
+                    )
+            leak_a = 0.0
+            leak_b = 0.0
+            if rkind == R_SIGMA:
+                leak_a = g3 * rsigma
+                leak_b = g4 * rsigma
+            elif rkind == R_EMOD:
+                ns = math.sqrt(s0 * s0 + s1 * s1)
+                leak_a = g3 * rnu * ns
+                leak_b = g4 * rnu * ns
+            leaky = rkind == R_SIGMA or rkind == R_EMOD
             for j in range(na):
-                dh[j] = (wa[j, 0] * s0 + wa[j, 1] * s1) + (
-                    wb[j, 0, 0] * s0 * u0
-                    + wb[j, 0, 1] * s0 * u1
-                    + wb[j, 1, 0] * s1 * u0
-                    + wb[j, 1, 1] * s1 * u1
-                )
-        for j in range(na):
-            wa[j, 0] += g3 * (psi[j] * s0)
-            wa[j, 1] += g3 * (psi[j] * s1)
-        for j in range(nb):
-            c = chi[j]
-            wb[j, 0, 0] += g4 * (c * s0 * u0)
-            wb[j, 1, 1] += g4 * (c * s1 * u1)
-            if not (diag and kind == 1):
-                wb[j, 0, 1] += g4 * (c * s0 * u1)
-                wb[j, 1, 0] += g4 * (c * s1 * u0)
-        if kind == 2 and hgain > 0.0:
-            for j in range(na):
-                th = psi[j] / fscale  # the unscaled tanh, as the reference recovers it
-                g = gh * dh[j] * fscale * (1.0 - th * th)
-                for i in range(4):
-                    w1[j, i] += g * x[i]
-                cb[j] += g
+                st0 = g3 * (psi[j] * s0)
+                st1 = g3 * (psi[j] * s1)
+                if leaky:
+                    wa[j, 0] += st0 - leak_a * wa[j, 0]
+                    wa[j, 1] += st1 - leak_a * wa[j, 1]
+                else:
+                    wa[j, 0] += st0
+                    wa[j, 1] += st1
+            offdiag = not (diag and kind == 1)
+            for j in range(nb):
+                c = chi[j]
+                st00 = g4 * (c * s0 * u0)
+                st11 = g4 * (c * s1 * u1)
+                st01 = g4 * (c * s0 * u1) if offdiag else 0.0
+                st10 = g4 * (c * s1 * u0) if offdiag else 0.0
+                if leaky:
+                    wb[j, 0, 0] += st00 - leak_b * wb[j, 0, 0]
+                    wb[j, 0, 1] += st01 - leak_b * wb[j, 0, 1]
+                    wb[j, 1, 0] += st10 - leak_b * wb[j, 1, 0]
+                    wb[j, 1, 1] += st11 - leak_b * wb[j, 1, 1]
+                else:
+                    wb[j, 0, 0] += st00
+                    wb[j, 0, 1] += st01
+                    wb[j, 1, 0] += st10
+                    wb[j, 1, 1] += st11
+            if rkind == R_PROJECTION:
+                _project(wa.reshape(na * 2), rbound)
+                _project(wb.reshape(nb * 4), rbound)
+            if kind == 2 and hgain > 0.0:
+                for j in range(na):
+                    th = psi[j] / fscale  # the unscaled tanh, as the reference recovers it
+                    g = gh * dh[j] * fscale * (1.0 - th * th)
+                    for i in range(4):
+                        w1[j, i] += g * x[i]
+                    cb[j] += g
         up0 = u0
         up1 = u1
         if clip:
@@ -912,6 +967,10 @@ def prepare(cfg: TrialConfig, refs: tuple[np.ndarray, ...] | None = None) -> _Pr
     faulty = sim.fault_mask(cfg, k_total + 1)
     fault = faulty.astype(np.int8) if faulty.any() else np.zeros(0, dtype=np.int8)
     ip[I_STALE] = int(cfg.faults.target == "measurement")
+    rb = c.robust
+    ip[I_ROBUST] = _ROBUST_CODES[rb.kind]
+    fp[F_RSIGMA], fp[F_RNU], fp[F_RD0] = rb.sigma, rb.nu, rb.d0
+    fp[F_RBOUND] = rb.bound if rb.bound is not None else np.inf
     cen = np.zeros((0, 4))
     chi_cen = np.zeros((0, 2))
     w1 = np.zeros((0, 4))

@@ -95,6 +95,10 @@ OPTIONS = {
     "fault_measurement": {"faults": {"rate": 0.05, "hold_samples": 5, "target": "measurement"},
                           "plant": {"noise": {"q_std": 1e-4}}},
     "fault_command": {"faults": {"rate": 0.05, "hold_samples": 5, "target": "command"}},
+    "robust_sigma": {"controller": {"robust": {"kind": "sigma", "sigma": 2.0}}},
+    "robust_emod": {"controller": {"robust": {"kind": "emod", "nu": 2.0}}},
+    "robust_deadzone": {"controller": {"robust": {"kind": "deadzone", "d0": 0.05}}},
+    "robust_projection": {"controller": {"robust": {"kind": "projection", "bound": 0.02}}},
 }  # fmt: skip
 
 
@@ -292,3 +296,15 @@ def test_order_statistics_equal_numpy(n):
         assert engine._p99(a.copy()) == np.percentile(a, 99.0)
         t = np.concatenate([[0.0], np.cumsum(np.abs(a) + 1e-3)])
         assert engine._median_diff(t, len(t)) == np.median(np.diff(t))
+
+
+@pytest.mark.parametrize("kind", ["sigma", "emod", "deadzone", "projection"])
+def test_robust_modifications_change_the_weights(kind):
+    """The robust options are not silently ignored: the weights differ from kind none."""
+    par = {"sigma": {"sigma": 2.0}, "emod": {"nu": 2.0}, "deadzone": {"d0": 0.05},
+           "projection": {"bound": 0.02}}[kind]  # fmt: skip
+    plain = engine.simulate(cfg_of())
+    robust = engine.simulate(cfg_of(controller={"robust": {"kind": kind, **par}}))
+    assert np.abs(robust.w_norms - plain.w_norms).max() > 1e-6
+    if kind == "projection":
+        assert robust.w_norms.max() <= 0.02 * (1 + 1e-12)
