@@ -876,6 +876,18 @@ def check_supported(cfg: TrialConfig) -> None:
     sat = cfg.saturation.kind
     if sat not in _SAT_CODES or satmod.SATURATIONS.get(sat) is not _SAT_FUNCS[sat]:
         raise EngineUnsupported(f"saturation {sat!r} is not one of the compiled {list(_SAT_CODES)}")
+    c = cfg.controller
+    choices = {
+        "controller.law_form": (c.law_form, ("paper", "textbook")),
+        "controller.loop": (c.loop, ("solve", "previous")),
+        "controller.adaptation_signal": (c.adaptation_signal, ("saturation", "sin_atan")),
+        "controller.grnn.input_coupling": (c.grnn.input_coupling, ("full", "diagonal")),
+        "controller.robust.kind": (c.robust.kind, tuple(_ROBUST_CODES)),
+        "faults.target": (cfg.faults.target, ("measurement", "command")),
+    }
+    for key, (value, known) in choices.items():
+        if value not in known:
+            raise EngineUnsupported(f"config key {key} = {value!r} is not implemented")
     default = TrialConfig(name=cfg.name).model_dump(mode="json")
 
     def walk(d: dict, dflt: object, path: tuple[str, ...]) -> None:
