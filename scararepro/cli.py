@@ -243,7 +243,6 @@ def sweep(
     raise typer.Exit(code)
 
 
-
 def main() -> None:
     """Console-script entry point."""
     try:

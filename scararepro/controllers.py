@@ -88,9 +88,7 @@ def _grid(lo: np.ndarray, hi: np.ndarray, points: tuple[int, ...], margin: float
     hi = hi + margin * span
     pts = np.asarray(points)
     spacing = np.where(pts > 1, (hi - lo) / np.maximum(pts - 1, 1), hi - lo)
-    axes = [
-        np.linspace(0.0, (n - 1), n) if n > 1 else np.array([0.5]) for n in points
-    ]
+    axes = [np.linspace(0.0, (n - 1), n) if n > 1 else np.array([0.5]) for n in points]
     centres = np.array(list(product(*axes)), dtype=float)
     return centres, lo, spacing
 
@@ -136,7 +134,9 @@ class GRNNObserver:
         self.w_m = np.zeros((len(self.chi_centres), 2, 2))
 
     def psi(self, qbar: np.ndarray) -> np.ndarray:
-        return normalised_gaussians((qbar - self.origin) / self.scale, self.centres, self.cfg.spread)
+        return normalised_gaussians(
+            (qbar - self.origin) / self.scale, self.centres, self.cfg.spread
+        )
 
     def chi(self, q: np.ndarray) -> np.ndarray:
         x = (q - self.chi_origin) / self.chi_scale
@@ -270,7 +270,12 @@ class SMC:
         self.u_prev = np.zeros(2)
 
     def step(
-        self, q: np.ndarray, dq: np.ndarray, ddq_ref: np.ndarray, e: np.ndarray, de: np.ndarray,
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        ddq_ref: np.ndarray,
+        e: np.ndarray,
+        de: np.ndarray,
         dt: float,
     ) -> ControlOutput:
         """Compute ``u`` from the measured state and errors, then adapt the observer."""

@@ -176,4 +176,6 @@ def forward_kinematics(q: np.ndarray, links: tuple[float, float]) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     l1, l2 = links
     q1, q2 = q[..., 0], q[..., 1]
-    return np.stack([l1 * np.cos(q1) + l2 * np.cos(q1 + q2), l1 * np.sin(q1) + l2 * np.sin(q1 + q2)], -1)
+    return np.stack(
+        [l1 * np.cos(q1) + l2 * np.cos(q1 + q2), l1 * np.sin(q1) + l2 * np.sin(q1 + q2)], -1
+    )

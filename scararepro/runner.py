@@ -193,9 +193,14 @@ def manifest(exp: Experiment, outcomes: list[TrialOutcome], wall: float, complet
         "config_hash": hashlib.sha256(repr(resolved).encode()).hexdigest()[:16],
         "resolved_config": resolved,
         "trials": [
-            {"name": o.name, "dir": o.dirname, "config_hash": o.metrics.get("config_hash"),
-             "seed": o.metrics.get("seed"), "status": o.metrics.get("status"),
-             "source": o.metrics.get("source", "sim")}
+            {
+                "name": o.name,
+                "dir": o.dirname,
+                "config_hash": o.metrics.get("config_hash"),
+                "seed": o.metrics.get("seed"),
+                "status": o.metrics.get("status"),
+                "source": o.metrics.get("source", "sim"),
+            }
             for o in outcomes
         ],  # fmt: skip
         "complete": complete,

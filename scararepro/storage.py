@@ -93,7 +93,9 @@ def read_metrics(trial_dir: Path) -> dict:
         if key not in m:
             raise ResultsError(f"{Path(trial_dir) / METRICS}: missing key {key!r}")
     if m["status"] not in ("ok", "diverged"):
-        raise ResultsError(f"{Path(trial_dir) / METRICS}: status {m['status']!r} is not ok|diverged")
+        raise ResultsError(
+            f"{Path(trial_dir) / METRICS}: status {m['status']!r} is not ok|diverged"
+        )
     return m
 
 

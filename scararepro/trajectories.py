@@ -55,9 +55,7 @@ def _lissajous(
     return c + s * g, ds * g + s * dg, dds * g + 2 * ds * dg + s * ddg
 
 
-def inverse_kinematics(
-    p: np.ndarray, links: tuple[float, float], elbow: str = "up"
-) -> np.ndarray:
+def inverse_kinematics(p: np.ndarray, links: tuple[float, float], elbow: str = "up") -> np.ndarray:
     """Joint angles for tip positions ``p`` (shape (N, 2)) [m] -> (N, 2) [rad].
 
     Raises ValueError when a point lies outside the annulus the arm can reach.
@@ -73,9 +71,7 @@ def inverse_kinematics(
     return np.stack([q1, q2], axis=1)
 
 
-def _cartesian(
-    trj: CartesianLissajous, t: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _cartesian(trj: CartesianLissajous, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     p, dp, ddp = _lissajous(t, trj)
     l1, l2 = trj.link_lengths
     q = inverse_kinematics(p, trj.link_lengths, trj.elbow)
