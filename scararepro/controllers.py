@@ -29,8 +29,12 @@ from scararepro.config import ControllerConfig, GRNNConfig, MLPConfig, RobustAda
 from scararepro.model import ArmParams, bias, mass_matrix, nominal_params
 from scararepro.saturation import SATURATIONS, SaturationFn
 
+#: Smallest span [rad or rad/s] of an observer input: a coordinate the reference keeps
+#: (nearly) constant is scaled as if it spanned this much, not blown up by 1/span.
+RANGE_FLOOR = 0.1
+
 #: Below this |det(I + M^ B)| the explicit solve is refused and the previous u is used.
-LOOP_DET_MIN = 1e-3
+LOOP_DET_MIN = 0.1
 
 
 class Observer(Protocol):
@@ -83,7 +87,7 @@ def adapt(w: np.ndarray, step: np.ndarray, gain: float, dt: float, rb, s: np.nda
 
 def _grid(lo: np.ndarray, hi: np.ndarray, points: tuple[int, ...], margin: float):
     """Centres (in scaled units) and the scale per coordinate of a regular grid."""
-    span = np.maximum(hi - lo, 1e-6)
+    span = np.maximum(hi - lo, RANGE_FLOOR)
     lo = lo - margin * span
     hi = hi + margin * span
     pts = np.asarray(points)
@@ -186,7 +190,7 @@ class MLPObserver:
         rng = np.random.default_rng(self.cfg.seed)
         h = self.cfg.hidden
         self.mid = 0.5 * (self.lo + self.hi)
-        self.half = np.maximum(0.5 * (self.hi - self.lo), 1e-6)
+        self.half = np.maximum(0.5 * (self.hi - self.lo), 0.5 * RANGE_FLOOR)
         self.w1 = rng.normal(0.0, self.cfg.init_scale / 2.0, size=(h, 4))
         self.c = rng.uniform(-1.0, 1.0, size=h)
         self.wa = np.zeros((h, 2))

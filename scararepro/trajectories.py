@@ -113,8 +113,15 @@ def reference(
 def reference_range(
     trj: JointLissajous | CartesianLissajous, T: float, n: int = 2001
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Per-coordinate ``(lo, hi)`` of ``[q1, q2, dq1, dq2]`` over ``[0, T]``, each shape (4,)."""
-    t = np.linspace(0.0, T, n)
+    """Per-coordinate ``(lo, hi)`` of ``[q1, q2, dq1, dq2]`` over the reference.
+
+    The window is ``[0, max(T, 2 pi / w_min)]`` (``w_min`` the slowest nonzero frequency), so
+    a trial shorter than one period gets the same observer scaling as a long one.
+    """
+    w = np.abs(np.asarray(trj.omega, dtype=float))
+    w = w[w > 0]
+    span = max(T, float(2.0 * np.pi / w.min())) if w.size else T
+    t = np.linspace(0.0, span, n)
     q, dq, _ = reference(trj, t)
     x = np.hstack([q, dq])
     return x.min(axis=0), x.max(axis=0)

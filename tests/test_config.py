@@ -165,7 +165,8 @@ trials = st.fixed_dictionaries(
             "payload": st.fixed_dictionaries({"mass": st.floats(0, 10)}),
             "u_max": st.one_of(st.none(), pos),
         }),
-        "timing": st.fixed_dictionaries({"T": st.floats(0.01, 10), "Ts": st.just(0.001),
+        "timing": st.fixed_dictionaries({"T": st.integers(10, 10_000).map(lambda n: n / 1000),
+                                         "Ts": st.just(0.001),
                                          "seed": st.integers(0, 2**31)}),
     },
 )  # fmt: skip
@@ -185,3 +186,13 @@ def test_config_round_trip_is_identity_and_hash_is_stable(raw):
     # and the hash sees changes
     other = TrialConfig.model_validate({**dumped, "notes": dumped["notes"] + "x"})
     assert other.config_hash() != cfg.config_hash()
+
+
+def test_T_must_be_a_whole_number_of_samples(tmp_path):
+    """K = round(T / Ts) would silently change T; 0.0105 s at Ts = 1 ms is refused."""
+    from scararepro.config import ConfigError, load_experiment
+
+    f = tmp_path / "c.yaml"
+    f.write_text("experiment: x\ntrials:\n  - name: a\n    timing: {T: 0.0105, Ts: 0.001}\n")
+    with pytest.raises(ConfigError, match=r"trials\[0\]\.timing.*whole number of samples"):
+        load_experiment(f)

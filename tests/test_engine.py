@@ -110,9 +110,18 @@ def test_every_option_matches_reference(option, kind):
     assert_equivalent(cfg_of(**deep_update({"controller": {"kind": kind}}, OPTIONS[option])))
 
 
-@pytest.mark.parametrize("mlp", [{"hidden_gain": 0.0}, {"feature_scaling": "none"}, {"hidden": 7}])
-def test_mlp_variants_match_reference(mlp):
-    assert_equivalent(cfg_of(controller={"kind": "mlp", "mlp": mlp}))
+@pytest.mark.parametrize(
+    "mlp, gains",
+    [
+        ({"hidden_gain": 0.0}, {}),
+        # raw tanh features have ~hidden/2 times the regressor energy: the same rate needs
+        # b3, b4 / 10, else the loop is ill-conditioned and rounding differences grow chaotically
+        ({"feature_scaling": "none"}, {"b3": 5.0, "b4": 0.05}),
+        ({"hidden": 7}, {}),
+    ],
+)
+def test_mlp_variants_match_reference(mlp, gains):
+    assert_equivalent(cfg_of(controller={"kind": "mlp", "mlp": mlp, "gains": gains}))
 
 
 def test_u_max_actually_clips():
