@@ -299,7 +299,9 @@ class TimingConfig(_Model):
     def _fits(self) -> TimingConfig:
         n = self.T / self.Ts
         if abs(n - round(n)) > 1e-6 * max(1.0, n):
-            raise ValueError(f"T = {self.T:g} s is not a whole number of samples Ts = {self.Ts:g} s")
+            raise ValueError(
+                f"T = {self.T:g} s is not a whole number of samples Ts = {self.Ts:g} s"
+            )
         if n > MAX_SAMPLES:
             raise ValueError(
                 f"T/Ts = {n:.3g} samples exceeds the in-memory limit of {MAX_SAMPLES:,}"
