@@ -204,6 +204,8 @@ def load_results(runs_dir: Path) -> tuple[dict[str, ExperimentData], list[Experi
     other: list[ExperimentData] = []
     for d in dirs:
         man_name = d.name
+        if read_manifest(d).get("kind") == "sweep":
+            continue  # sweeps have their own section (scararepro.report_sweep)
         if man_name in paper_names:
             paper[man_name] = load_experiment_results(d, with_series=True)
         else:

@@ -428,3 +428,16 @@ def test_cli_report_happy_path_and_missing_weasyprint(small_runs, cli, tmp_path,
     assert res.exit_code == 1
     assert res.stderr.startswith("error: report.pdf not written") and "--no-pdf" in res.stderr
     assert (tmp_path / "b" / "index.html").is_file()  # the HTML is written before the PDF
+
+
+def test_sweep_manifests_are_left_to_the_sweep_section(small_runs, tmp_path):
+    """A sweep folder lists trials it did not store; it must not break 'Other runs'."""
+    import json
+
+    sweep = small_runs / "study-x"
+    sweep.mkdir()
+    man = {"schema_version": 1, "kind": "sweep", "experiment": "study-x",
+           "trials": [{"name": "never-stored", "dir": "never-stored"}]}  # fmt: skip
+    (sweep / "manifest.json").write_text(json.dumps(man))
+    paper, other = report.load_results(small_runs)
+    assert paper == {} and [o.name for o in other] == ["other-smoke"]
