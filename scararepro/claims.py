@@ -169,8 +169,8 @@ def verdict_chattering(
     """
     lo, hi = band
     rule = (
-        f"for every GRNN-SMC trial (status ok) and joint i, chatter_pct_u_i (peak of u_i minus "
-        f"its moving average, as % of max|u_i|) lies in [{lo:g}, {hi:g}] % around the claimed "
+        f"for every GRNN-SMC trial (status ok) and joint i, chatter_pct_u_i (99th percentile "
+        f"of |u_i minus its 20 ms moving average| after the first second, as % of max|u_i|) lies in [{lo:g}, {hi:g}] % around the claimed "
         f"{CHATTER_CLAIM_PCT:g} %"
     )
     checks: list[Check] = []
