@@ -169,9 +169,9 @@ def verdict_chattering(
     """
     lo, hi = band
     rule = (
-        f"for every GRNN-SMC trial (status ok) and joint i, chatter_pct_u_i (99th percentile "
-        f"of |u_i minus its 20 ms moving average| after the first second, as % of max|u_i|) lies in [{lo:g}, {hi:g}] % around the claimed "
-        f"{CHATTER_CLAIM_PCT:g} %"
+        "for every GRNN-SMC trial (status ok) and joint i, chatter_pct_u_i (99th percentile "
+        "of |u_i - moving average of u_i| after metrics.chatter_skip, as % of max|u_i|; "
+        f"docs/model.md) lies in [{lo:g}, {hi:g}] % around the claimed {CHATTER_CLAIM_PCT:g} %"
     )
     checks: list[Check] = []
     numbers: list[tuple[str, str]] = []
