@@ -84,3 +84,12 @@ def test_register_refuses_duplicates_and_adds_new_entries():
     finally:
         SATURATIONS.pop("_test_sat", None)
         saturation.DESCRIPTIONS.pop("_test_sat", None)
+
+
+@given(st.floats(min_value=0.0, max_value=1e6, allow_nan=False))
+def test_pointwise_order_sat_tanh_sin_atan(x):
+    """docs/model.md 6: for x >= 0, sat(x) >= tanh(x) >= sin(atan(x)) (the gain ordering)."""
+    a = np.array(x)
+    sat, tanh, sa = (float(SATURATIONS[k](a)) for k in ("sat", "tanh", "sin_atan"))
+    assert sat >= tanh - 1e-15
+    assert tanh >= sa - 1e-15
