@@ -574,11 +574,7 @@ def validate_trial(
             key = prefix[1] if len(prefix) > 1 and len(prefix[1]) > len(_fmt_path(loc)) else None
             raise ConfigError(f"{file}: --set {key or _fmt_path(loc)}: {_describe(err)}") from None
         path = (*prefix, *loc)
-        line = None
-        for n in range(len(path), 0, -1):
-            if path[:n] in lines:
-                line = lines[path[:n]]
-                break
+        line = line_of(lines, path)
         where = f" (line {line})" if line else ""
         raise ConfigError(f"{file}: {_fmt_path(path)}{where}: {_describe(err)}") from None
 
@@ -645,6 +641,14 @@ def _origin_of(loc: tuple, origins: Mapping[str, tuple]) -> tuple:
         if hit is not None:
             return hit
     return origins.get("", ())
+
+
+def line_of(lines: Mapping[tuple, int], path: tuple) -> int | None:
+    """The YAML line of ``path``, or of its nearest ancestor that has one; None if none."""
+    for n in range(len(path), 0, -1):
+        if path[:n] in lines:
+            return lines[path[:n]]
+    return None
 
 
 def _at(lines: Mapping[tuple, int], path: tuple) -> str:

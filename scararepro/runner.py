@@ -86,6 +86,19 @@ class TrialOutcome:
     seconds: dict = field(default_factory=dict)
 
 
+def trial_identity(cfg: TrialConfig) -> dict:
+    """What names a simulated trial in its metrics: config hash, variant, units, T, Ts."""
+    return {
+        "config_hash": cfg.config_hash(),
+        "controller": cfg.controller.kind,
+        "saturation": cfg.saturation.kind,
+        "law_form": cfg.controller.law_form,
+        "units": cfg.metrics.units,
+        "T": cfg.timing.T,
+        "Ts": cfg.timing.Ts,
+    }
+
+
 def trial_metrics(cfg: TrialConfig, result) -> dict:
     """The ``metrics.json`` payload of a simulated trial."""
     m = metrics_mod.compute(
@@ -101,14 +114,8 @@ def trial_metrics(cfg: TrialConfig, result) -> dict:
         "diverged_at": result.diverged_at,
         "reason": result.reason,
         "complete": result.status == "ok",
-        "config_hash": cfg.config_hash(),
         "seed": cfg.timing.seed,
-        "controller": cfg.controller.kind,
-        "saturation": cfg.saturation.kind,
-        "law_form": cfg.controller.law_form,
-        "units": cfg.metrics.units,
-        "T": cfg.timing.T,
-        "Ts": cfg.timing.Ts,
+        **trial_identity(cfg),
         "loop_fallbacks": result.loop_fallbacks,
         **m,
     }

@@ -70,6 +70,7 @@ from scararepro.config import (
     _describe,
     _fmt_path,
     _set_path,
+    line_of,
     load_experiment,
     load_yaml,
     validate_trial,
@@ -327,11 +328,7 @@ def _spec_error(file: str, lines: Mapping[tuple, int], exc: ValidationError) -> 
     if not loc and part:  # a whole-spec check that names its part
         loc, msg = tuple(part.group(1).split(".")), part.group(2)
     path = ("sweep", *loc)
-    line = None
-    for n in range(len(path), 0, -1):
-        if path[:n] in lines:
-            line = lines[path[:n]]
-            break
+    line = line_of(lines, path)
     at = f" (line {line})" if line else ""
     if err.get("type") == "extra_forbidden":
         fields = sorted(SweepSpec.model_fields) if len(loc) == 1 else None
@@ -500,18 +497,9 @@ def table_row(st: SweepTrial, metrics: Mapping[str, Any]) -> dict[str, Any]:
 
 def error_metrics(cfg: TrialConfig, reason: str) -> dict[str, Any]:
     """The metrics payload of a trial that raised (status ``error``)."""
-    return {
-        "status": "error",
-        "reason": reason,
-        "diverged_at": None,
-        "config_hash": cfg.config_hash(),
-        "controller": cfg.controller.kind,
-        "saturation": cfg.saturation.kind,
-        "law_form": cfg.controller.law_form,
-        "units": cfg.metrics.units,
-        "T": cfg.timing.T,
-        "Ts": cfg.timing.Ts,
-    }
+    from scararepro.runner import trial_identity
+
+    return {"status": "error", "reason": reason, "diverged_at": None, **trial_identity(cfg)}
 
 
 def build_table(sw: Sweep, rows: Mapping[int, Mapping[str, Any]]):
