@@ -118,6 +118,19 @@ def trial_metrics(cfg: TrialConfig, result) -> dict:
         **trial_identity(cfg),
         "loop_fallbacks": result.loop_fallbacks,
         **m,
+        **weight_metrics(result.w_norms),
+    }
+
+
+def weight_metrics(w_norms) -> dict[str, float]:
+    """Final and largest observer weight norms (``a``- and ``B``-weights): weight drift."""
+    if len(w_norms) == 0:
+        return {}
+    return {
+        "w_norm_a_final": float(w_norms[-1, 0]),
+        "w_norm_b_final": float(w_norms[-1, 1]),
+        "w_norm_a_max": float(w_norms[:, 0].max()),
+        "w_norm_b_max": float(w_norms[:, 1].max()),
     }
 
 
