@@ -314,6 +314,26 @@ def _controller_factor(df: pd.DataFrame) -> str:
 
 
 # --------------------------------------------------------------------------- entry point
+def _weight_drift(df: pd.DataFrame, labels: Sequence[str], swept: Sequence[str]) -> str:
+    """Median largest weight norms per variant and fault level: does a bounded law drift less?"""
+    keys = [*labels, *[k for k in swept if k.startswith("faults.") and k not in labels]]
+    rows = []
+    for lab, g in df.groupby(keys, sort=True):
+        ok = g[g["status"] == "ok"]
+        rows.append([
+            _label(lab), str(len(g)), str(int((g["status"] != "ok").sum())),
+            _num(float(ok["w_norm_a_max"].median())) if len(ok) else "",
+            _num(float(ok["w_norm_b_max"].median())) if len(ok) else "",
+        ])  # fmt: skip
+    head = [" / ".join(keys), "trials", "not ok", "median max ||W_a||", "median max ||W_B||"]
+    return (
+        "<h4>Weight drift</h4><p>The paper argues that the bounded sin(atan) keeps the neural "
+        "weights from drifting under communication faults. Largest norms of the observer's "
+        "weights over each trial (status ok), median over replicates; diverged trials are "
+        "counted, not included.</p>" + _table(head, rows)
+    )
+
+
 def render(runs_dir: Path, fig_dir: Path) -> str:
     """The Sweeps section of the report as an escaped HTML fragment (figures inline)."""
     import matplotlib
@@ -383,6 +403,8 @@ def render(runs_dir: Path, fig_dir: Path) -> str:
                     "highest error with the nonadaptive SMC, lowest with GRNN-SMC, MLP between.",
                 )
                 out.append(html_c)
+            if "w_norm_a_max" in df and any(k.startswith("faults.") for k in swept):
+                out.append(_weight_drift(df, labels, swept))
             gains = [k for k in ADAPTATION_GAINS if k in numeric]
             for j, x in enumerate(gains):
                 fig = _band_figure(df, x, labels, f"{name}: sensitivity of {METRIC} to {x}")

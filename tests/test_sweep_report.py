@@ -111,7 +111,7 @@ def test_no_sweeps_and_other_experiments_are_ignored(tmp_path):
 
 
 def test_real_sweep_renders_and_the_report_loader_accepts_it(tmp_path):
-    """End to end on a tiny real sweep; report.load_results must not trip over it."""
+    """End to end on a tiny real sweep; report.load_results must leave it alone."""
     from test_sweep import write_spec
 
     from scararepro.executors import SerialExecutor
@@ -128,5 +128,28 @@ def test_real_sweep_renders_and_the_report_loader_accepts_it(tmp_path):
         assert "Saturation comparison" in h and "Caution: 3 replicates" in h
         report = pytest.importorskip("scararepro.report")
         paper, other = report.load_results(tmp_path / sub)
-        assert [e.name for e in other] == ["tiny-sweep"]
-        assert len(other[0].trials) == (6 if store else 0)
+        assert paper == {} and other == []  # sweeps are the Sweeps section's, not "Other runs"
+
+
+def test_weight_drift_table_for_fault_sweeps(tmp_path):
+    """A sweep over faults.* with weight norms gets the median-drift table per level."""
+    rows = []
+    for i, (sat, rate) in enumerate([(s, r) for s in ("sat", "sin_atan") for r in (0.01, 0.05)]):
+        for rep in range(3):
+            rows.append({
+                "trial_index": 10 * i + rep, "trial": f"{sat}-{rate}-{rep}", "variant": sat,
+                "replicate": rep, "seed": rep, "faults.rate": rate, "status": "ok",
+                "reason": None, "diverged_at": None, "config_hash": f"h{i}{rep}",
+                "controller": "grnn", "saturation": sat, "units": "deg", "IAE": 1.0 + rep,
+                "w_norm_a_max": 100.0 * rate + rep, "w_norm_b_max": 2.0,
+            })  # fmt: skip
+    d = tmp_path / "faults"
+    write_parquet(d / "sweep.parquet", pd.DataFrame(rows))
+    write_json(d / "manifest.json", {
+        "schema_version": 1, "experiment": "faults", "kind": "sweep", "table": "sweep.parquet",
+        "trials": [], "complete": True, "sweep": {"swept_keys": ["faults.rate"]},
+    })  # fmt: skip
+    h = render(tmp_path, tmp_path / "fig")
+    assert "Weight drift" in h
+    # median over replicates 0, 1, 2 of 100 * 0.05 + rep = 6
+    assert "<td>sat / 0.05</td><td>3</td><td>0</td><td>6</td><td>2</td>" in h
