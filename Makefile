@@ -31,9 +31,10 @@ format: install ## Apply ruff format and autofixes
 	$(VENV)/bin/ruff format scararepro tests benchmarks
 	$(VENV)/bin/ruff check --fix scararepro tests benchmarks
 
-reproduce: install ## Run both paper experiments, then build the report (HTML + PDF)
+reproduce: install ## Both paper experiments + the sweep studies, then the report (HTML + PDF)
 	$(VENV)/bin/scararepro run configs/paper/exp1-controllers.yaml --out $(RUNS)
 	$(VENV)/bin/scararepro run configs/paper/exp2-saturations.yaml --out $(RUNS)
+	$(MAKE) --no-print-directory studies RUNS=$(RUNS)
 	$(VENV)/bin/scararepro report $(RUNS) --out $(REPORTS)
 	$(PY) -m scararepro.check_report $(REPORTS)
 
