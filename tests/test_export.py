@@ -59,7 +59,11 @@ def test_export_then_ingest_gives_identical_metrics(sim_run, tmp_path, fmt):
         # the metrics agree to the last bit; 1e-12 is the brief's bound
         for key in ("IAE", "ITAE"):
             assert math.isclose(a[key], b[key], rel_tol=1e-12, abs_tol=0), (k, key)
-        floats = [x for x in a if isinstance(a[x], float) and x not in ("T", "Ts")]
+        # observer weights are not part of the log format (docs/logs.md), like w_norm_* below
+        floats = [
+            x for x in a
+            if isinstance(a[x], float) and x not in ("T", "Ts") and not x.startswith("w_norm")
+        ]  # fmt: skip
         assert all(a[x] == b[x] for x in floats), [x for x in floats if a[x] != b[x]]
         sa = pd.read_parquet(sim_run / k / "series.parquet")
         sb = pd.read_parquet(tmp_path / "runs" / "ingest" / k / "series.parquet")
