@@ -207,7 +207,14 @@ def _comparison(
 ) -> tuple[str, list]:
     """HTML of one comparison section and its pairwise results (pooled over conditions)."""
     own = {"saturation": "saturation.kind", "controller": "controller.kind"}.get(factor)
-    conds = [k for k in swept if k != own and k in df.columns and df[k].nunique() > 1]
+    # keys zipped with a dotted factor (controller.robust.sigma with controller.robust.kind)
+    # are part of its levels, not conditions to pair on
+    family = factor.rsplit(".", 1)[0] + "." if "." in factor else None
+    conds = [
+        k for k in swept
+        if k != own and k != factor and not (family and k.startswith(family))
+        and k in df.columns and df[k].nunique() > 1
+    ]  # fmt: skip
     pair_on = ["seed", *conds]
     # pair within a variant only when variants are not themselves the levels (the paper
     # configs make each saturation, or each controller, its own base trial)
@@ -403,7 +410,19 @@ def render(runs_dir: Path, fig_dir: Path) -> str:
                     "highest error with the nonadaptive SMC, lowest with GRNN-SMC, MLP between.",
                 )
                 out.append(html_c)
-            if "w_norm_a_max" in df and any(k.startswith("faults.") for k in swept):
+            robust = "controller.robust.kind"
+            if robust in df and df[robust].nunique() > 1:
+                html_r, _ = _comparison(
+                    df,
+                    robust,
+                    swept,
+                    "Robust adaptation comparison",
+                    "the bounded sin(atan) laws (29)-(30) keep the weights bounded without a "
+                    "robust modification (kind none).",
+                )
+                out.append(html_r)
+            drift_keys = any(k.startswith(("faults.", "controller.robust.")) for k in swept)
+            if "w_norm_a_max" in df and drift_keys:
                 out.append(_weight_drift(df, labels, swept))
             gains = [k for k in ADAPTATION_GAINS if k in numeric]
             for j, x in enumerate(gains):

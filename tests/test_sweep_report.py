@@ -153,3 +153,31 @@ def test_weight_drift_table_for_fault_sweeps(tmp_path):
     assert "Weight drift" in h
     # median over replicates 0, 1, 2 of 100 * 0.05 + rep = 6
     assert "<td>sat / 0.05</td><td>3</td><td>0</td><td>6</td><td>2</td>" in h
+
+
+def test_robust_comparison_pairs_across_zipped_parameters(tmp_path):
+    """controller.robust.* keys zipped with the kind are levels, not pairing conditions."""
+    rows, i = [], 0
+    for kind, sigma in (("none", 0.0), ("sigma", 0.05)):
+        for rep in range(4):
+            rows.append({
+                "trial_index": i, "trial": f"{kind}-{rep}", "variant": "grnn_smc",
+                "replicate": rep, "seed": rep, "controller.robust.kind": kind,
+                "controller.robust.sigma": sigma, "status": "ok", "reason": None,
+                "diverged_at": None, "config_hash": f"h{i}", "controller": "grnn",
+                "saturation": "sin_atan", "units": "deg",
+                "IAE": (10.0 + rep) * (1.5 if kind == "sigma" else 1.0),
+                "w_norm_a_max": 1.0, "w_norm_b_max": 1.0,
+            })  # fmt: skip
+            i += 1
+    d = tmp_path / "robust"
+    write_parquet(d / "sweep.parquet", pd.DataFrame(rows))
+    write_json(d / "manifest.json", {
+        "schema_version": 1, "experiment": "robust", "kind": "sweep", "table": "sweep.parquet",
+        "trials": [], "complete": True,
+        "sweep": {"swept_keys": ["controller.robust.kind", "controller.robust.sigma"]},
+    })  # fmt: skip
+    h = render(tmp_path, tmp_path / "fig")
+    assert "Robust adaptation comparison" in h
+    assert "Pairs are matched on seed;" in h
+    assert "sigma vs none" in html.unescape(h) and "+50.00" in html.unescape(h)
