@@ -54,13 +54,53 @@ def _trials(run_dir: Path) -> tuple[str | None, list[tuple[str, Path]]]:
     )
 
 
-def log_frame(series: pd.DataFrame, every: int = 1) -> tuple[pd.DataFrame, list[str]]:
+def measured(series: pd.DataFrame, alpha: tuple[float, float]) -> pd.DataFrame:
+    """``series`` with q, dq replaced by what the controller measured.
+
+    The stored series holds the plant's true q, dq, and the errors the controller saw:
+    ``e = q_m - q_ref`` and ``r = de + alpha e``. So ``q_m = q_ref + e`` and
+    ``dq_m = dq_ref + r - alpha e`` (eqs. 5-6), which is what a real logger records.
+    """
+    out = series.copy()
+    for j, a in enumerate(alpha, start=1):
+        e, r = series[f"e{j}"], series[f"r{j}"]
+        out[f"q{j}"] = series[f"q{j}_ref"] + e
+        out[f"dq{j}"] = series[f"dq{j}_ref"] + (r - a * e)
+    return out
+
+
+def _alpha_of(run_dir: Path, name: str) -> tuple[float, float] | None:
+    """The trial's alpha from the experiment manifest's resolved config, if there is one."""
+    for d in (run_dir, run_dir.parent):
+        if (d / MANIFEST).is_file():
+            for t in read_manifest(d).get("resolved_config", []):
+                if t.get("name") == name and t.get("source", "sim") == "sim":
+                    a = t["controller"]["gains"]["alpha"]
+                    return (float(a), float(a)) if isinstance(a, int | float) else tuple(a)
+    return None
+
+
+def log_frame(
+    series: pd.DataFrame, every: int = 1, alpha: tuple[float, float] | None = None
+) -> tuple[pd.DataFrame, list[str]]:
     """The log-format columns of a stored series, keeping every ``every``-th row.
 
     Rows from the first non-finite value on (a diverged trial) are dropped; delta_hat is
-    left out when it is entirely NaN (a log without it). Returns the frame and warnings.
+    left out when it is entirely NaN (a log without it). When the controller saw other
+    values than the true states (noise, quantisation, stale measurements) and ``alpha`` is
+    known, the measured q, dq are exported (:func:`measured`). Returns the frame and
+    warnings.
     """
     warnings: list[str] = []
+    if alpha is not None and {"e1", "r1", "q1_ref", "dq1_ref"} <= set(series.columns):
+        e = series[["e1", "e2"]].to_numpy()
+        qe = series[["q1", "q2"]].to_numpy() - series[["q1_ref", "q2_ref"]].to_numpy()
+        if not np.array_equal(e, qe):
+            series = measured(series, alpha)
+            warnings.append(
+                "the controller saw noisy/quantised/stale measurements: exported q, dq are "
+                "those measurements (q_ref + e, dq_ref + r - alpha e), not the true states"
+            )
     cols = [c for c in LOG_COLUMNS if c in series.columns]
     df = series[cols].astype(np.float64)
     if "delta_hat1" in df and df[["delta_hat1", "delta_hat2"]].isna().all().all():
@@ -70,7 +110,7 @@ def log_frame(series: pd.DataFrame, every: int = 1) -> tuple[pd.DataFrame, list[
         first = int(np.flatnonzero(~finite)[0])
         warnings.append(f"non-finite values from row {first + 1}: exported rows 1..{first}")
         df = df.iloc[:first]
-    if {"e1", "q1", "q1_ref"} <= set(series.columns):
+    if alpha is None and {"e1", "q1", "q1_ref"} <= set(series.columns):
         e = series[["e1", "e2"]].to_numpy()[: len(df)]
         qe = (series[["q1", "q2"]].to_numpy() - series[["q1_ref", "q2_ref"]].to_numpy())[: len(df)]
         if not np.array_equal(e, qe):
@@ -117,7 +157,7 @@ def export_run(run_dir: Path, out: Path, fmt: str = "csv", every: int = 1) -> li
     done = []
     for name, tdir in trials:
         m = read_json(tdir / METRICS)
-        df, warnings = log_frame(read_series(tdir), every)
+        df, warnings = log_frame(read_series(tdir), every, _alpha_of(run_dir, name))
         if len(df) == 0:
             raise ResultsError(f"{tdir}: no finite rows to export")
         source = m.get("source", "sim")

@@ -114,4 +114,17 @@ def test_noisy_trial_export_warns(tmp_path):
     run_experiment(load_experiment(cfg), tmp_path / "runs")
     res = CliRunner().invoke(app, ["export", str(tmp_path / "runs" / "noisy"), "-o", str(tmp_path)])
     assert res.exit_code == 0, res.output
-    assert "warning: n:" in res.stderr and "true states" in res.stderr
+    assert "warning: n:" in res.stderr and "measurements" in res.stderr
+    # the exported q, dq are what the controller measured, so ingesting the log gives the
+    # trial's own metrics: e_log = (q_ref + e) - q_ref differs from e by rounding only
+    log_cfg = tmp_path / "ingest.yaml"
+    log_cfg.write_text(yaml.safe_dump({
+        "experiment": "ingested",
+        "trials": [{"name": "n", "source": "log", "path": str(tmp_path / "n.csv")}],
+    }))  # fmt: skip
+    res = CliRunner().invoke(app, ["run", str(log_cfg), "--out", str(tmp_path / "runs")])
+    assert res.exit_code == 0, res.output
+    a = json.loads((tmp_path / "runs" / "noisy" / "n" / "metrics.json").read_text())
+    b = json.loads((tmp_path / "runs" / "ingested" / "n" / "metrics.json").read_text())
+    for key in ("IAE", "ITAE", "rms_e1", "max_abs_e2"):
+        assert math.isclose(a[key], b[key], rel_tol=1e-12), key  # a few ulps of q_ref
