@@ -12,6 +12,7 @@ sees a half-written file and an interrupted run never corrupts a finished one.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -31,8 +32,12 @@ class ResultsError(Exception):
     """A results folder that is missing or damaged. ``str()`` is one line."""
 
 
-_UMASK = os.umask(0)
-os.umask(_UMASK)
+@functools.cache
+def _umask() -> int:
+    """The process umask, read once (os.umask can only be read by setting it)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _atomic(path: Path, write) -> None:
@@ -43,7 +48,7 @@ def _atomic(path: Path, write) -> None:
             write(fh)
             fh.flush()
             os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; results are ordinary files
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; results are ordinary files
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
