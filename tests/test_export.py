@@ -9,6 +9,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
+from conftest import write_experiment
 from typer.testing import CliRunner
 
 from scararepro import logs
@@ -23,15 +24,11 @@ KINDS = ("smc", "grnn", "mlp")
 def sim_run(tmp_path_factory) -> Path:
     """A 1 s noise-free run of each controller (1001 samples)."""
     tmp = tmp_path_factory.mktemp("sim")
-    cfg = tmp / "sim.yaml"
-    cfg.write_text(
-        yaml.safe_dump(
-            {
-                "experiment": "sim",
-                "defaults": {"timing": {"T": 1.0, "Ts": 0.001}, "plant": {"payload": {"mass": 1}}},
-                "trials": [{"name": k, "controller": {"kind": k}} for k in KINDS],
-            }
-        )
+    cfg = write_experiment(
+        tmp / "sim.yaml",
+        [{"name": k, "controller": {"kind": k}} for k in KINDS],
+        defaults={"timing": {"T": 1.0, "Ts": 0.001}, "plant": {"payload": {"mass": 1}}},
+        name="sim",
     )
     run_experiment(load_experiment(cfg), tmp / "runs")
     return tmp / "runs" / "sim"
@@ -101,15 +98,11 @@ def test_export_bad_inputs(tmp_path, sim_run):
 
 def test_noisy_trial_export_warns(tmp_path):
     """With measurement noise the series holds true states, not what the controller saw."""
-    cfg = tmp_path / "n.yaml"
-    cfg.write_text(
-        yaml.safe_dump(
-            {
-                "experiment": "noisy",
-                "defaults": {"timing": {"T": 0.1, "Ts": 0.001}},
-                "trials": [{"name": "n", "plant": {"noise": {"q_std": 1e-4}}}],
-            }
-        )
+    cfg = write_experiment(
+        tmp_path / "n.yaml",
+        [{"name": "n", "plant": {"noise": {"q_std": 1e-4}}}],
+        defaults={"timing": {"T": 0.1, "Ts": 0.001}},
+        name="noisy",
     )
     run_experiment(load_experiment(cfg), tmp_path / "runs")
     res = CliRunner().invoke(app, ["export", str(tmp_path / "runs" / "noisy"), "-o", str(tmp_path)])

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-import yaml
+from conftest import write_experiment
 from typer.testing import CliRunner
 
 from scararepro.cli import app
@@ -33,15 +33,11 @@ TRIALS = [
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("obs")
-    cfg = tmp / "sim.yaml"
-    cfg.write_text(
-        yaml.safe_dump(
-            {
-                "experiment": "sim",
-                "defaults": {"timing": {"T": 1.0, "Ts": 0.001}, "plant": {"payload": {"mass": 1}}},
-                "trials": TRIALS,
-            }
-        )
+    cfg = write_experiment(
+        tmp / "sim.yaml",
+        TRIALS,
+        defaults={"timing": {"T": 1.0, "Ts": 0.001}, "plant": {"payload": {"mass": 1}}},
+        name="sim",
     )
     run_experiment(load_experiment(cfg), tmp / "runs")
     export_run(tmp / "runs" / "sim", tmp / "ex", "csv")
