@@ -5,4 +5,7 @@ The package is layered: ``config`` (schema) -> core (``model``, ``trajectories``
 ``runner`` / ``storage`` (files) -> ``report``. Nothing is computed at import.
 """
 
-__version__ = "0.1.0"
+try:
+    from scararepro._version import __version__  # stamped by setuptools-scm at build time
+except ImportError:  # a source tree that was never built or installed
+    __version__ = "0+unknown"

@@ -1,25 +1,111 @@
 """Thin typer app: parses arguments and calls the runner or the report. Nothing at import.
 
 Bad input exits with code 2 and a one-line ``error: ...`` on stderr, without a traceback.
+Every command takes ``-h``; ``run``, ``sweep`` and ``report`` take ``--json`` (a summary on
+stdout for scripts) and ``-q`` / ``-v``. The precedence of ``--set`` is documented in
+:mod:`scararepro.overrides`.
 """
 
 from __future__ import annotations
 
 import sys
 import time
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
 import typer
+from typer.core import TyperGroup
+
+try:  # typer >= 0.2x vendors its own click; its exceptions are the ones raised
+    from typer import _click as click  # type: ignore[attr-defined]
+except ImportError:  # pragma: no cover - older typer on the real click
+    import click  # type: ignore[no-redef]
 
 _T_START = time.perf_counter()
 
+
+class _OneLineErrors(TyperGroup):
+    """The app's group: a usage error (bad option, bad choice) is one line, exit 2."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        try:
+            rv = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except click.exceptions.NoArgsIsHelpError as exc:
+            if not standalone_mode:
+                raise
+            exc.show()
+            sys.exit(exc.exit_code)
+        except click.ClickException as exc:
+            if not standalone_mode:
+                raise
+            ctx = getattr(exc, "ctx", None)
+            hint = f" (see '{ctx.command_path} -h')" if ctx is not None else ""
+            msg = " ".join(exc.format_message().split()).replace("Value error, ", "")
+            click.echo(f"error: {msg}{hint}", err=True)
+            sys.exit(exc.exit_code)
+        except typer.Abort:
+            if not standalone_mode:
+                raise
+            click.echo("interrupted", err=True)
+            sys.exit(130)
+        if not standalone_mode:
+            return rv
+        sys.exit(rv if isinstance(rv, int) else 0)
+
+
 app = typer.Typer(
-    add_completion=False,
+    cls=_OneLineErrors,
+    add_completion=True,
     no_args_is_help=True,
+    context_settings={"help_option_names": ["-h", "--help"]},
     help="Reproduce the GRNN-SMC SCARA experiments from YAML configs.",
     pretty_exceptions_enable=False,
 )
+
+
+class Engine(StrEnum):
+    """Simulation loop: compiled where supported (auto), the reference, or compiled only."""
+
+    auto = "auto"
+    reference = "reference"
+    numba = "numba"
+
+
+class ExecutorKind(StrEnum):
+    local = "local"
+    dask = "dask"
+
+
+class ExportFormat(StrEnum):
+    csv = "csv"
+    parquet = "parquet"
+
+
+SetOpt = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set",
+        metavar="KEY=VALUE",
+        help="Override a config key by its dotted path, e.g. controller.gains.b1=40; repeat "
+        "for several. Applied last: it wins over the file's defaults and trials (and a sweep "
+        "spec's defaults); a key the sweep varies is refused.",
+    ),
+]
+Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="Print only errors and results.")]
+Verbose = Annotated[
+    bool, typer.Option("--verbose", "-v", help="Print more: engine and times per trial.")
+]
+Json = Annotated[
+    bool, typer.Option("--json", help="Print a machine-readable JSON summary on stdout.")
+]
+EngineOpt = Annotated[
+    Engine,
+    typer.Option(
+        help="Simulation loop: auto (compiled where supported, else reference), "
+        "reference (sim.py) or numba (compiled only)."
+    ),
+]
 
 
 def fail(msg: str, code: int = 2) -> None:
@@ -28,59 +114,133 @@ def fail(msg: str, code: int = 2) -> None:
     raise typer.Exit(code)
 
 
-@app.command()
+def _version(value: bool) -> None:
+    if value:
+        from scararepro.provenance import build_info
+
+        info = build_info()
+        commit = f" (commit {info['commit']})" if info.get("commit") else ""
+        typer.echo(f"scararepro {info['version']}{commit}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_version, is_eager=True, help="Show the version and exit."
+        ),
+    ] = False,
+) -> None:
+    """Reproduce the GRNN-SMC SCARA experiments from YAML configs."""
+
+
+def _writable_dir(option: str, path: Path) -> None:
+    """Exit 2 with one line naming ``option`` unless ``path`` is (or can be) a writable folder."""
+    from scararepro.paths import OutDirError, ensure_writable_dir
+
+    try:
+        ensure_writable_dir(path)
+    except OutDirError as exc:
+        fail(f"{option} {exc}")
+
+
+def _load(config: Path, sets: list[str] | None):
+    from scararepro.config import ConfigError, load_experiment
+
+    try:
+        return load_experiment(config, sets or [])
+    except ConfigError as exc:
+        fail(str(exc))
+        raise AssertionError from None  # unreachable: fail() exits
+
+
+def _echo_json(payload: dict) -> None:
+    import json
+
+    typer.echo(json.dumps(payload, indent=2, sort_keys=False, allow_nan=False, default=str))
+
+
+@app.command(epilog="Example: scararepro run configs/paper/exp1-controllers.yaml --out runs")
 def run(
     config: Annotated[Path, typer.Argument(help="Experiment YAML file.")],
     out: Annotated[Path, typer.Option("--out", "-o", help="Results folder.")] = Path("runs"),
-    set_: Annotated[
+    set_: SetOpt = None,
+    trial: Annotated[
         list[str] | None,
-        typer.Option("--set", help="Override a config key, e.g. controller.gains.b1=40."),
+        typer.Option("--trial", "-t", metavar="NAME", help="Run only this trial; repeatable."),
     ] = None,
-    fresh: Annotated[bool, typer.Option(help="Re-run trials even if already stored.")] = False,
+    pattern: Annotated[
+        str | None,
+        typer.Option(
+            "-k", metavar="PATTERN", help="Run only trials whose name matches (substring or glob)."
+        ),
+    ] = None,
+    dry_run: Annotated[
+        bool,
+        typer.Option(
+            "--dry-run", help="Print every trial's resolved config and whether it would run."
+        ),
+    ] = False,
+    fresh: Annotated[
+        bool, typer.Option(help="Re-run trials even if stored; replace a different config.")
+    ] = False,
     profile: Annotated[bool, typer.Option(help="Print the time split.")] = False,
     strict: Annotated[
         bool, typer.Option(help="Logged trials: treat unit warnings as errors.")
     ] = False,
-    engine: Annotated[
-        str,
-        typer.Option(
-            help="Simulation loop: auto (compiled where supported, else reference), "
-            "reference (sim.py) or numba."
-        ),
-    ] = "auto",
+    engine: EngineOpt = Engine.auto,
+    json_: Json = False,
+    quiet: Quiet = False,
+    verbose: Verbose = False,
 ) -> None:
     """Run every trial of CONFIG and store series, metrics and a manifest under OUT."""
-    from scararepro.config import ConfigError, load_experiment
+    from scararepro.selection import SelectionError, select_names
 
     t_import = time.perf_counter() - _T_START
-    if engine not in ("auto", "reference", "numba"):
-        fail(f"--engine {engine!r}: expected auto, reference or numba")
+    exp = _load(config, set_)
+    only = None
+    if trial or pattern is not None:
+        try:
+            only = select_names([t.name for t in exp.trials], trial or [], pattern)
+        except SelectionError as exc:
+            fail(f"{config}: {exc}")
+    if dry_run:
+        from scararepro.console import print_dry_run
+
+        print_dry_run(exp, out, only=only, fresh=fresh, as_json=json_)
+        raise typer.Exit(0)
+    _check_logs(exp, strict)  # every log validated before anything is written
+    _writable_dir("--out", out)
+    from scararepro.console import run_with_console
+    from scararepro.storage import ResultsError
+
     try:
-        exp = load_experiment(config, set_ or [])
-    except ConfigError as exc:
+        code = run_with_console(
+            exp, out, resume=not fresh, profile=profile, t_import=t_import, only=only,
+            engine=engine.value, as_json=json_, quiet=quiet, verbose=verbose,
+        )  # fmt: skip
+    except ResultsError as exc:
         fail(str(exc))
         return
-    _check_logs(exp, strict)  # issue 4: every log validated before anything is written
-    from scararepro.console import run_with_console
-
-    code = run_with_console(
-        exp, out, resume=not fresh, profile=profile, t_import=t_import, engine=engine
-    )
     raise typer.Exit(code)
 
 
-@app.command()
+@app.command(epilog="Example: scararepro report runs -o reports --no-pdf")
 def report(
     runs_dir: Annotated[Path, typer.Argument(help="Results folder.")] = Path("runs"),
     out: Annotated[Path, typer.Option("--out", "-o", help="Report folder.")] = Path("reports"),
     pdf: Annotated[bool, typer.Option(help="Also render report.pdf.")] = True,
+    json_: Json = False,
+    quiet: Quiet = False,
 ) -> None:
     """Regenerate Figures 2, 4-13 and Tables 1-2 (HTML, PDF) from RUNS_DIR."""
-    try:
-        from scararepro.report import PdfUnavailable, build_report
-    except ImportError as exc:  # pragma: no cover - the report is part of the package
-        fail(f"report is not available ({exc})", 1)
-        return
+    if not runs_dir.is_dir():
+        what = "is not a folder" if runs_dir.exists() else "no such results folder"
+        fail(f"{runs_dir}: {what} (run `scararepro run CONFIG --out {runs_dir}` first)")
+    _writable_dir("--out", out)
+    from scararepro.report import PdfUnavailable, build_report
     from scararepro.storage import ResultsError
 
     try:
@@ -91,10 +251,20 @@ def report(
     except PdfUnavailable as exc:  # HTML, figures and tables are written
         fail(f"{exc} (HTML written to {out / 'index.html'})", 1)
         return
-    typer.echo(f"report written to {written}")
+    pdf_path = out / "report.pdf"
+    if json_:
+        _echo_json(
+            {
+                "runs": str(runs_dir),
+                "html": str(written),
+                "pdf": str(pdf_path) if pdf and pdf_path.is_file() else None,
+            }
+        )
+    elif not quiet:
+        typer.echo(f"report written to {written}")
 
 
-# --- logs commands (issue 4): export, observe ---
+# --- logs commands: export, observe ---
 def _check_logs(exp, strict: bool) -> None:
     """Read every ``source: log`` trial; print its warnings; exit 2 on a bad log."""
     from scararepro.logs import LogError, read_trial_log
@@ -111,21 +281,26 @@ def _check_logs(exp, strict: bool) -> None:
             typer.echo(f"warning: {w}", err=True)
 
 
-@app.command()
+@app.command(epilog="Example: scararepro export runs/exp1-controllers --format csv -o exports")
 def export(
     run_dir: Annotated[Path, typer.Argument(help="Experiment folder or one trial folder.")],
-    format_: Annotated[str, typer.Option("--format", "-f", help="csv or parquet.")] = "csv",
+    format_: Annotated[
+        ExportFormat, typer.Option("--format", "-f", help="File format of the logs.")
+    ] = ExportFormat.csv,
     out: Annotated[Path, typer.Option("--out", "-o", help="Folder for the logs.")] = Path(
         "exports"
     ),
-    every: Annotated[int, typer.Option(help="Keep every N-th sample (decimate).")] = 1,
+    every: Annotated[int, typer.Option(min=1, help="Keep every N-th sample (decimate).")] = 1,
 ) -> None:
-    """Write stored trials in the log format (rad, s; docs/logs.md), one file per trial."""
+    """Write stored trials in the log format (rad, s; see docs/logs.md), one file per trial."""
     from scararepro.export import export_run
     from scararepro.storage import ResultsError
 
+    if not run_dir.exists():
+        fail(f"{run_dir}: no such folder")
+    _writable_dir("--out", out)
     try:
-        done = export_run(run_dir, out, format_, every)
+        done = export_run(run_dir, out, format_.value, every)
     except ResultsError as exc:
         fail(str(exc))
         return
@@ -135,13 +310,18 @@ def export(
         typer.echo(f"{d.trial}: {d.rows} rows -> {d.path}")
 
 
-@app.command()
+@app.command(epilog="Example: scararepro observe exports/grnn_smc.csv --run runs/exp1-controllers")
 def observe(
     log: Annotated[Path, typer.Argument(help="Log file (CSV or Parquet).")],
-    config: Annotated[Path, typer.Option("--config", "-c", help="Experiment YAML.")],
+    config: Annotated[Path | None, typer.Option("--config", "-c", help="Experiment YAML.")] = None,
+    run_dir: Annotated[
+        Path | None,
+        typer.Option("--run", help="Experiment results folder: use its manifest's config."),
+    ] = None,
     trial: Annotated[
         str | None, typer.Option(help="Trial whose controller to replay (default: first GRNN/MLP).")
     ] = None,
+    set_: SetOpt = None,
     out: Annotated[
         Path | None, typer.Option("--out", "-o", help="Write delta_hat here (.csv or .parquet).")
     ] = None,
@@ -149,31 +329,25 @@ def observe(
     """Replay the GRNN/MLP observer of a config's trial offline over LOG."""
     import json
 
-    from scararepro.config import ConfigError, load_experiment
+    from scararepro.config import ConfigError
     from scararepro.logs import LogError, read_log, read_trial_log
-    from scararepro.observe import replay, summary
+    from scararepro.observe import ObserveError, choose_trial, replay, summary
+    from scararepro.replay_inputs import experiment_of_run, log_config_hash
 
+    if (config is None) == (run_dir is None):
+        fail("observe: give exactly one of --config CONFIG.yaml or --run RESULTS/EXPERIMENT")
     try:
-        exp = load_experiment(config)
-    except ConfigError as exc:
+        if run_dir is not None:
+            exp = experiment_of_run(run_dir, set_ or [])
+        else:
+            assert config is not None
+            exp = _load(config, set_)
+        cfg = choose_trial(exp, trial)
+    except (ConfigError, ObserveError) as exc:
         fail(str(exc))
         return
-    names = [t.name for t in exp.trials]
-    if trial is None:
-        pick = [t for t in exp.trials if t.controller.kind != "smc"] or list(exp.trials)
-        cfg = pick[0]
-    elif trial in names:
-        cfg = exp.trials[names.index(trial)]
-    else:
-        import difflib
-
-        close = difflib.get_close_matches(trial, names, n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        fail(f"{config}: --trial {trial!r}: no such trial{hint} (trials: {', '.join(names)})")
-        return
-    if cfg.controller.kind == "smc":
-        fail(f"{config}: trial {cfg.name!r} has controller smc: no observer to replay")
-        return
+    if out is not None and out.suffix.lower() not in (".csv", ".parquet"):
+        fail(f"--out {out}: expected a .csv or .parquet file name")
     try:
         if cfg.source == "log":  # read LOG with that trial's units and resampling rule
             data = read_trial_log(cfg.model_copy(update={"path": str(log)}))
@@ -184,40 +358,42 @@ def observe(
         return
     for w in data.warnings:
         typer.echo(f"warning: {w}", err=True)
+    stamped = log_config_hash(log)
+    if stamped is not None and cfg.source == "sim" and stamped != cfg.config_hash():
+        typer.echo(
+            f"warning: {log}: exported from a trial with config_hash {stamped}, but trial "
+            f"{cfg.name!r} has config_hash {cfg.config_hash()}: the replay uses another config",
+            err=True,
+        )
     rep = replay(cfg, data)
     if out is not None:
         from scararepro.export import write_log
 
-        suffix = out.suffix.lower()
-        if suffix not in (".csv", ".parquet"):
-            fail(f"--out {out}: expected a .csv or .parquet file name")
-            return
+        _writable_dir("--out", out.parent)
         header = [f"scararepro observe: {cfg.controller.kind} of trial {cfg.name!r} over {log}"]
-        write_log(rep.to_pandas(), out, suffix[1:], header)
+        write_log(rep.to_pandas(), out, out.suffix.lower()[1:], header)
     typer.echo(json.dumps({"trial": cfg.name, "log": str(log), **summary(rep, data)}, indent=2))
 
 
-# --- sweep commands (issue 6): sweep ---
-@app.command()
+# --- sweep command ---
+@app.command(epilog="Example: scararepro sweep configs/studies/saturations.yaml --workers 2")
 def sweep(
     spec: Annotated[Path, typer.Argument(help="Experiment YAML with sweep:, or base: file.")],
     out: Annotated[Path, typer.Option("--out", "-o", help="Results folder.")] = Path("runs"),
     workers: Annotated[
-        int | None, typer.Option(help="Processes / Dask workers (default: CPU count).")
+        int | None, typer.Option(min=1, help="Processes / Dask workers (default: CPU count).")
     ] = None,
-    executor: Annotated[str, typer.Option(help="local or dask.")] = "local",
+    executor: Annotated[ExecutorKind, typer.Option(help="Where trials run.")] = ExecutorKind.local,
     address: Annotated[
         str | None, typer.Option(help="Dask scheduler, tcp://HOST:PORT (dask only).")
     ] = None,
-    set_: Annotated[
-        list[str] | None,
-        typer.Option("--set", help="Override a config key of every base trial."),
-    ] = None,
+    set_: SetOpt = None,
     fresh: Annotated[bool, typer.Option(help="Re-run trials even if already stored.")] = False,
-    engine: Annotated[
-        str, typer.Option(help="auto (compiled loop where supported), reference or numba.")
-    ] = "auto",
+    engine: EngineOpt = Engine.auto,
     progress: Annotated[bool, typer.Option(help="Show the progress bar.")] = True,
+    json_: Json = False,
+    quiet: Quiet = False,
+    verbose: Verbose = False,
 ) -> None:
     """Expand SPEC (grid / zip / random, replicates), run every trial, store sweep.parquet."""
     from scararepro.config import ConfigError
@@ -225,21 +401,27 @@ def sweep(
     from scararepro.storage import ResultsError
     from scararepro.sweep import load_sweep, run_with_progress
 
-    if engine not in ("auto", "reference", "numba"):
-        fail(f"--engine {engine!r}: expected auto, reference or numba")
     try:
         sw = load_sweep(spec, set_ or [])
-        ex = make_executor(executor, workers=workers, address=address)
-    except (ConfigError, ExecutorError) as exc:
+    except ConfigError as exc:
+        fail(str(exc))
+        return
+    _writable_dir("--out", out)
+    try:
+        ex = make_executor(executor.value, workers=workers, address=address)
+    except ExecutorError as exc:
         fail(str(exc))
         return
     try:
-        _, code = run_with_progress(
-            sw, out, executor=ex, resume=not fresh, engine=engine, show=progress
-        )
+        summary, code = run_with_progress(
+            sw, out, executor=ex, resume=not fresh, engine=engine.value,
+            show=progress and not quiet, quiet=quiet or json_, verbose=verbose,
+        )  # fmt: skip
     except ResultsError as exc:
         fail(str(exc))
         return
+    if json_ and summary is not None:
+        _echo_json(summary.as_json())
     raise typer.Exit(code)
 
 
@@ -250,3 +432,7 @@ def main() -> None:
     except KeyboardInterrupt:  # pragma: no cover - interactive
         typer.echo("interrupted; finished trials are kept, rerun to resume", err=True)
         sys.exit(130)
+    except OSError as exc:  # a disk or permission problem during a run: one line, no traceback
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        typer.echo(f"error: {where}{exc.strerror or exc}", err=True)
+        sys.exit(1)

@@ -12,6 +12,7 @@ Only ``yaml.SafeLoader`` is used; duplicate keys are refused.
 from __future__ import annotations
 
 import copy
+import difflib
 import hashlib
 import json
 import os
@@ -494,7 +495,7 @@ def _deep_merge(base: Mapping, over: Mapping) -> dict:
     return out
 
 
-def _set_path(d: dict, dotted: str, value: Any) -> None:
+def set_path(d: dict, dotted: str, value: Any) -> None:
     keys = dotted.split(".")
     cur = d
     for k in keys[:-1]:
@@ -524,9 +525,48 @@ def parse_overrides(sets: list[str]) -> list[tuple[str, Any]]:
     return out
 
 
-def _describe(err: Mapping[str, Any]) -> str:
+def _did_you_mean(key: str, valid: Any) -> str:
+    """``'; did you mean 'x'?'`` for the valid key closest to ``key``, or ``''``.
+
+    >>> _did_you_mean("controler", ["controller", "plant"])
+    "; did you mean 'controller'?"
+    """
+    close = difflib.get_close_matches(str(key), [str(v) for v in valid], n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def _fields_at(model: type[BaseModel], loc: tuple) -> list[str]:
+    """The field names of the (sub)model that holds the last key of ``loc``."""
+    for part in loc[:-1]:
+        field = model.model_fields.get(str(part))
+        if field is None:
+            return []
+        sub = _submodel(field.annotation)
+        if sub is None:
+            return []
+        model = sub
+    return list(model.model_fields)
+
+
+def _submodel(annotation: Any) -> type[BaseModel] | None:
+    """The pydantic model in a field annotation (``X``, ``X | None``, ``Annotated[X | Y]``)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in getattr(annotation, "__args__", ()) or ():
+        found = _submodel(arg)
+        if found is not None:
+            return found
+    origin = getattr(annotation, "__origin__", None)
+    return _submodel(origin) if origin is not None and origin is not annotation else None
+
+
+def _describe(err: Mapping[str, Any], model: type[BaseModel] | None = None) -> str:
     msg = err.get("msg", "invalid")
     if err.get("type") == "extra_forbidden":
+        if model is not None:
+            loc = _clean_loc(tuple(err["loc"]))
+            if loc:
+                return "unknown key" + _did_you_mean(str(loc[-1]), _fields_at(model, loc))
         return "unknown key"
     if err.get("type") == "union_tag_invalid":
         ctx = err.get("ctx", {})
@@ -572,11 +612,12 @@ def validate_trial(
             prefix = _origin_of(loc, key_origins)
         if prefix[:1] == ("--set",):
             key = prefix[1] if len(prefix) > 1 and len(prefix[1]) > len(_fmt_path(loc)) else None
-            raise ConfigError(f"{file}: --set {key or _fmt_path(loc)}: {_describe(err)}") from None
+            desc = _describe(err, model)
+            raise ConfigError(f"{file}: --set {key or _fmt_path(loc)}: {desc}") from None
         path = (*prefix, *loc)
         line = line_of(lines, path)
         where = f" (line {line})" if line else ""
-        raise ConfigError(f"{file}: {_fmt_path(path)}{where}: {_describe(err)}") from None
+        raise ConfigError(f"{file}: {_fmt_path(path)}{where}: {_describe(err, model)}") from None
 
 
 def load_yaml(path: Path) -> tuple[Any, dict[tuple, int]]:
@@ -686,10 +727,16 @@ def load_experiment(path: Path, overrides: list[str] | None = None) -> Experimen
             f"{file}: top level (line 1): expected a mapping with 'experiment' and 'trials', "
             f"got {got}"
         )
+    if "base" in data and "trials" not in data:
+        raise ConfigError(
+            f"{file}: has 'base:' and no 'trials:': this is a sweep spec; run it with "
+            f"`scararepro sweep {file}`"
+        )
     for k in data:
         if k not in _TOP_KEYS:
             raise ConfigError(
-                f"{file}: {k}{_at(lines, (k,))}: unknown key; expected one of {sorted(_TOP_KEYS)}"
+                f"{file}: {k}{_at(lines, (k,))}: unknown key{_did_you_mean(k, _TOP_KEYS)}; "
+                f"expected one of {sorted(_TOP_KEYS)}"
             )
     name = data.get("experiment")
     if not isinstance(name, str) or not name or "/" in name:
@@ -712,14 +759,12 @@ def load_experiment(path: Path, overrides: list[str] | None = None) -> Experimen
     names: set[str] = set()
     for i, t in enumerate(trials_raw):
         if not isinstance(t, dict):
-            raise ConfigError(
-                f"{file}: trials[{i}] (line {lines.get(('trials', i))}): expected a mapping"
-            )
+            raise ConfigError(f"{file}: trials[{i}]{_at(lines, ('trials', i))}: expected a mapping")
         merged = _deep_merge(defaults, t)
         origin = {k: ("defaults",) for k in defaults}
         origin.update({k: ("trials", i) for k in t})
         for k, v in sets:
-            _set_path(merged, k, v)
+            set_path(merged, k, v)
             origin[k.split(".")[0]] = ("--set",)
         trial: AnyTrialConfig
         if merged.get("source") == "log":
@@ -731,7 +776,7 @@ def load_experiment(path: Path, overrides: list[str] | None = None) -> Experimen
             )  # fmt: skip
         if trial.name in names:
             raise ConfigError(
-                f"{file}: trials[{i}].name (line {lines.get(('trials', i, 'name'))}): "
+                f"{file}: trials[{i}].name{_at(lines, ('trials', i, 'name'))}: "
                 f"duplicate trial name {trial.name!r}"
             )
         names.add(trial.name)

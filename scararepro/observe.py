@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from scararepro.config import AnyTrialConfig
+from scararepro.config import AnyTrialConfig, Experiment
 from scararepro.controllers import LOOP_DET_MIN, SMC
 from scararepro.logs import LogData
 from scararepro.model import mass_matrix
@@ -115,3 +115,30 @@ def summary(rep: Replay, data: LogData) -> dict:
         out["rms_difference"] = rms(d)
         out["max_abs_difference"] = [float(v) for v in np.abs(d).max(axis=0)]
     return out
+
+
+class ObserveError(Exception):
+    """A trial that cannot be replayed (unknown name, no observer). ``str()`` is one line."""
+
+
+def choose_trial(exp: Experiment, name: str | None) -> AnyTrialConfig:
+    """The trial to replay: ``name``, else the first with a GRNN/MLP observer.
+
+    Raises :class:`ObserveError` for an unknown name or a trial without an observer.
+    """
+    from scararepro.selection import SelectionError, select_names
+
+    if name is None:
+        pick = [t for t in exp.trials if t.controller.kind != "smc"] or list(exp.trials)
+        cfg = pick[0]
+    else:
+        try:
+            select_names([t.name for t in exp.trials], [name], None)
+        except SelectionError as exc:
+            raise ObserveError(f"{exp.source_path}: {exc}") from None
+        cfg = next(t for t in exp.trials if t.name == name)
+    if cfg.controller.kind == "smc":
+        raise ObserveError(
+            f"{exp.source_path}: trial {cfg.name!r} has controller smc: no observer to replay"
+        )
+    return cfg

@@ -289,3 +289,15 @@ def run_experiment(
     finally:
         write_json(exp_dir / MANIFEST, manifest(exp, outcomes, time.perf_counter() - t0, complete))
     return outcomes
+
+
+def planned_action(exp: Experiment, cfg, out_dir: Path, *, fresh: bool = False) -> str:
+    """What :func:`run_experiment` would do with trial ``cfg`` of ``exp`` (``run --dry-run``)."""
+    stored = _stored_hash(Path(out_dir) / exp.name / trial_dirname(cfg.name))
+    if stored is None:
+        return "run"
+    if fresh:
+        return "run (--fresh: replaces the stored trial)"
+    if stored == cfg.config_hash():
+        return "skip (stored)"
+    return "run (the stored trial has another config)"

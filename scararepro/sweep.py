@@ -51,6 +51,7 @@ import hashlib
 import json
 import math
 import re
+import sys
 import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
@@ -65,14 +66,16 @@ from scararepro.config import (
     ConfigError,
     Experiment,
     TrialConfig,
+    _at,
     _clean_loc,
     _deep_merge,
     _describe,
     _fmt_path,
-    _set_path,
     line_of,
     load_experiment,
     load_yaml,
+    parse_overrides,
+    set_path,
     validate_trial,
 )
 
@@ -353,28 +356,31 @@ def load_sweep(path: Path, overrides: list[str] | None = None) -> Sweep:
         for k in data:
             if k not in _OWN_FILE_KEYS:
                 raise ConfigError(
-                    f"{file}: {k} (line {lines.get((k,))}): unknown key; "
+                    f"{file}: {k}{_at(lines, (k,))}: unknown key; "
                     f"expected one of {sorted(_OWN_FILE_KEYS)}"
                 )
         base = data["base"]
         if not isinstance(base, str) or not base:
-            raise ConfigError(f"{file}: base (line {lines.get(('base',))}): expected a file path")
-        exp = load_experiment(path.parent / base, overrides)
+            raise ConfigError(f"{file}: base{_at(lines, ('base',))}: expected a file path")
+        exp = load_experiment(path.parent / base)
         extra_defaults = data.get("defaults") or {}
         if not isinstance(extra_defaults, dict):
-            raise ConfigError(
-                f"{file}: defaults (line {lines.get(('defaults',))}): expected a mapping"
-            )
+            raise ConfigError(f"{file}: defaults{_at(lines, ('defaults',))}: expected a mapping")
         default_name = data.get("experiment") or path.stem
         description = str(data.get("description", exp.description))
     else:
-        exp = load_experiment(path, overrides)
+        if "sweep" not in data:
+            raise ConfigError(
+                f"{file}: no 'sweep:' block (nor 'base:'): this is an experiment; run it with "
+                f"`scararepro run {file}`, or add a sweep: block (docs/sweeps.md)"
+            )
+        exp = load_experiment(path)
         default_name = f"{exp.name}-sweep"
         description = exp.description
     raw = data.get("sweep")
     if not isinstance(raw, dict):
         raise ConfigError(
-            f"{file}: sweep (line {lines.get(('sweep',))}): expected a mapping "
+            f"{file}: sweep{_at(lines, ('sweep',))}: expected a mapping "
             "with grid, zip, random or replicates"
         )
     try:
@@ -391,7 +397,7 @@ def load_sweep(path: Path, overrides: list[str] | None = None) -> Sweep:
         for i, v in enumerate(spec.variants):
             if v not in known:
                 raise ConfigError(
-                    f"{file}: sweep.variants[{i}] (line {lines.get(('sweep', 'variants', i))}): "
+                    f"{file}: sweep.variants[{i}]{_at(lines, ('sweep', 'variants', i))}: "
                     f"no trial named {v!r}; expected one of {known}"
                 )
         base_trials = [t for t in base_trials if t.name in spec.variants]
@@ -405,6 +411,16 @@ def load_sweep(path: Path, overrides: list[str] | None = None) -> Sweep:
     points = sweep_points(spec)
     reps = spec.replicates
     set_seeds = reps > 1 or spec.base_seed is not None
+    sets = parse_overrides(overrides or [])
+    varied = {**where, **(seed_where if set_seeds else {})}
+    for k, _ in sets:
+        for key, at in varied.items():
+            if k == key or key.startswith(k + ".") or k.startswith(key + "."):
+                raise ConfigError(
+                    f"{file}: --set {k}: the sweep varies {key} ({_fmt_path(at)}"
+                    f"{_at(lines, at)}); a --set on it would be overridden, so it is refused: "
+                    "change the sweep spec instead"
+                )
 
     trials: list[SweepTrial] = []
     names: set[str] = set()
@@ -417,15 +433,20 @@ def load_sweep(path: Path, overrides: list[str] | None = None) -> Sweep:
             except ValidationError:
                 origin = {k: ("defaults",) for k in extra_defaults}
                 validate_trial(start, file=file, lines=lines, override_keys=origin)
+        if sets:  # --set is applied last of all sources (docs/cli.md)
+            for k, v in sets:
+                set_path(start, k, v)
+            origins = {"": ("trials",), **{k: ("--set", k) for k, _ in sets}}
+            validate_trial(start, file=file, lines=lines, override_keys={}, key_origins=origins)
         seed0 = spec.base_seed if spec.base_seed is not None else start["timing"]["seed"]
         for point in points:
             for rep in range(reps):
                 d = json.loads(json.dumps(start))
                 for k, v in point.items():
-                    _set_path(d, k, v)
+                    set_path(d, k, v)
                 if set_seeds:
                     for k in spec.seed_keys:
-                        _set_path(d, k, seed0 + rep)
+                        set_path(d, k, seed0 + rep)
                 d["name"] = trial_name(base_cfg.name, point, rep if reps > 1 else None, short)
                 desc = ", ".join(f"{k}={_fmt_value(v)}" for k, v in point.items())
                 cfg = _validate_expanded(
@@ -536,6 +557,21 @@ class SweepSummary:
     wall_s: float
     complete: bool
     dropped_stale: int = 0
+
+    def as_json(self) -> dict[str, Any]:
+        """The ``sweep --json`` document: where the table is, and what ran."""
+        return {
+            "sweep": self.out_dir.name,
+            "results": str(self.out_dir),
+            "table": str(self.out_dir / SWEEP_TABLE),
+            "total": self.total,
+            "ran": self.ran,
+            "stored": self.skipped,
+            "counts": dict(self.counts),
+            "complete": self.complete,
+            "wall_s": round(self.wall_s, 3),
+            "dropped_stale": self.dropped_stale,
+        }
 
 
 def _stored_rows(table_path: Path) -> dict[str, dict]:
@@ -725,8 +761,13 @@ def run_with_progress(
     resume: bool = True,
     engine: str = "auto",
     show: bool = True,
+    quiet: bool = False,
+    verbose: bool = False,
 ) -> tuple[SweepSummary | None, int]:
     """Run ``sw`` with a rich progress bar on stderr and a summary on stdout.
+
+    ``quiet`` prints only warnings and errors (no table, no summary line); ``verbose`` adds
+    one line per finished trial. In a pipe, the summary table is plain text.
 
     Returns ``(summary, exit code)``: 0 if every trial is ok or diverged, 1 if some trial
     raised (status ``error``; it is retried on rerun), 130 on Ctrl-C (summary ``None``).
@@ -760,11 +801,16 @@ def run_with_progress(
     task = progress.add_task(sw.name, total=len(sw.trials), rate="", diverged=0, errors=0)
 
     def on_plan(total: int, to_run: int) -> None:
-        if total > to_run:
+        if total > to_run and not quiet:
             err.print(f"{sw.name}: {total - to_run} of {total} trials already stored (skipped)")
 
     def on_result(st: SweepTrial, row: dict, skipped: bool) -> None:
         s = row.get("status")
+        if verbose and not skipped:
+            err.print(
+                f"{st.config.name}: {s}, IAE {row.get('IAE')}, engine {row.get('engine')}",
+                markup=False, highlight=False,
+            )  # fmt: skip
         state["diverged"] += s == "diverged"
         state["errors"] += s == "error"
         if not skipped:
@@ -784,8 +830,15 @@ def run_with_progress(
     except KeyboardInterrupt:
         err.print("interrupted: finished trials are kept in sweep.parquet; run again to resume")
         return None, 130
-    Console().print(summary_table(sw, summary.out_dir / SWEEP_TABLE))
     c = summary.counts
+    if quiet:
+        return summary, 1 if c.get("error", 0) else 0
+    if sys.stdout.isatty():
+        Console().print(summary_table(sw, summary.out_dir / SWEEP_TABLE))
+    else:  # a pipe: plain lines, never cut
+        table = summary_table(sw, summary.out_dir / SWEEP_TABLE)
+        table.box = None
+        Console(width=10_000, no_color=True).print(table)
     err.print(
         f"{sw.name}: {summary.total} trials ({summary.ran} run, {summary.skipped} stored): "
         f"ok {c.get('ok', 0)}, diverged {c.get('diverged', 0)}, error {c.get('error', 0)}; "

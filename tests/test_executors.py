@@ -63,10 +63,10 @@ def test_missing_dask_is_one_clear_line(monkeypatch, tmp_path, cli):
 def test_bad_executor_options(tmp_path, cli):
     f = write_spec(tmp_path / "s.yaml", SPEC)
     for args, msg in (
-        (("--executor", "spark"), "--executor 'spark'"),
+        (("--executor", "spark"), "'--executor': 'spark' is not one of 'local', 'dask'"),
         (("--address", "tcp://x:1"), "only used with --executor dask"),
-        (("--workers", "0"), "--workers 0"),
-        (("--engine", "fast"), "--engine 'fast'"),
+        (("--workers", "0"), "'--workers': Input should be greater than or equal to 1"),
+        (("--engine", "fast"), "'--engine': 'fast' is not one of 'auto', 'reference'"),
     ):
         r = cli("sweep", f, *args)
         assert r.exit_code == 2 and msg in r.stderr and "Traceback" not in r.stderr

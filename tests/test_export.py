@@ -88,11 +88,14 @@ def test_exported_csv_layout(sim_run, tmp_path):
 def test_export_bad_inputs(tmp_path, sim_run):
     r = CliRunner()
     res = r.invoke(app, ["export", str(tmp_path / "nothing"), "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "nothing: no such folder" in res.stderr
+    res = r.invoke(app, ["export", str(tmp_path), "--out", str(tmp_path)])
     assert res.exit_code == 2 and "neither an experiment folder" in res.stderr
     res = r.invoke(app, ["export", str(sim_run), "--format", "xlsx", "--out", str(tmp_path)])
-    assert res.exit_code == 2 and "expected csv or parquet" in res.stderr
+    assert res.exit_code == 2 and "'xlsx' is not one of 'csv', 'parquet'" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1, res.stderr
     res = r.invoke(app, ["export", str(sim_run), "--every", "0", "--out", str(tmp_path)])
-    assert res.exit_code == 2 and "--every 0" in res.stderr
+    assert res.exit_code == 2 and "'--every': Input should be greater than or equal to 1" in res.stderr
     assert not list(tmp_path.glob("*.csv")), "nothing written on bad input"
 
 
