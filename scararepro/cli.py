@@ -87,9 +87,9 @@ SetOpt = Annotated[
     typer.Option(
         "--set",
         metavar="KEY=VALUE",
-        help="Override a config key by its dotted path, e.g. controller.gains.b1=40; repeat "
-        "for several. Applied last: it wins over the file's defaults and trials (and a sweep "
-        "spec's defaults); a key the sweep varies is refused.",
+        help="Override a config key by its dotted path, e.g. timing.T=5; repeat for several. "
+        "Applied last: it wins over the file's defaults and trials (and a sweep spec's "
+        "defaults); a key the sweep varies is refused.",
     ),
 ]
 Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="Print only errors and results.")]

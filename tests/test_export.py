@@ -95,7 +95,9 @@ def test_export_bad_inputs(tmp_path, sim_run):
     assert res.exit_code == 2 and "'xlsx' is not one of 'csv', 'parquet'" in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1, res.stderr
     res = r.invoke(app, ["export", str(sim_run), "--every", "0", "--out", str(tmp_path)])
-    assert res.exit_code == 2 and "'--every': Input should be greater than or equal to 1" in res.stderr
+    assert (
+        res.exit_code == 2 and "'--every': Input should be greater than or equal to 1" in res.stderr
+    )
     assert not list(tmp_path.glob("*.csv")), "nothing written on bad input"
 
 
