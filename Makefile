@@ -20,7 +20,7 @@ $(VENV)/.installed: pyproject.toml
 install: $(VENV)/.installed ## Create .venv and install the package with all extras
 
 test: install ## Run the test suite (unit, property, doctest); exit 5 (no tests) counts as a failure
-	$(PY) -m pytest tests scararepro --doctest-modules
+	$(PY) -m pytest tests scararepro README.md --doctest-modules --doctest-glob=README.md
 
 lint: install ## ruff lint + format check, mypy type check
 	$(VENV)/bin/ruff check scararepro tests benchmarks

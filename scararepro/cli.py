@@ -2,8 +2,8 @@
 
 Bad input exits with code 2 and a one-line ``error: ...`` on stderr, without a traceback.
 Every command takes ``-h``; ``run``, ``sweep`` and ``report`` take ``--json`` (a summary on
-stdout for scripts) and ``-q`` / ``-v``. The precedence of ``--set`` is documented in
-:mod:`scararepro.overrides`.
+stdout for scripts) and ``-q`` / ``-v``. The precedence of ``--set`` and the exit codes are
+written down in docs/cli.md.
 """
 
 from __future__ import annotations
