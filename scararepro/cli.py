@@ -211,6 +211,7 @@ def run(
 
         print_dry_run(exp, out, only=only, fresh=fresh, as_json=json_)
         raise typer.Exit(0)
+    _check_references(config, exp.trials)
     _check_logs(exp, strict)  # every log validated before anything is written
     _writable_dir("--out", out)
     from scararepro.console import run_with_console
@@ -262,6 +263,23 @@ def report(
         )
     elif not quiet:
         typer.echo(f"report written to {written}")
+
+
+def _check_references(file: Path, trials) -> None:
+    """Exit 2 naming the trial if a Cartesian reference leaves the arm's workspace."""
+    from scararepro.trajectories import unreachable
+
+    seen: set[str] = set()
+    for cfg in trials:
+        if cfg.source != "sim" or cfg.trajectory.space != "cartesian":
+            continue
+        key = repr((cfg.trajectory, cfg.timing.T, cfg.timing.Ts))
+        if key in seen:
+            continue
+        seen.add(key)
+        why = unreachable(cfg.trajectory, cfg.timing.T, cfg.timing.Ts)
+        if why:
+            fail(f"{file}: trial {cfg.name!r}: trajectory: {why}")
 
 
 # --- logs commands: export, observe ---
@@ -406,6 +424,7 @@ def sweep(
     except ConfigError as exc:
         fail(str(exc))
         return
+    _check_references(spec, [t.config for t in sw.trials])
     _writable_dir("--out", out)
     try:
         ex = make_executor(executor.value, workers=workers, address=address)

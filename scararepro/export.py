@@ -45,6 +45,13 @@ def _trials(run_dir: Path) -> tuple[str | None, list[tuple[str, Path]]]:
     """``(experiment or None, [(trial name, trial folder)])`` of RUN_DIR."""
     if (run_dir / MANIFEST).is_file():
         man = read_manifest(run_dir)
+        if not man["trials"]:
+            why = (
+                "a sweep keeps only sweep.parquet unless its spec sets store_series: true"
+                if man.get("kind") == "sweep"
+                else "the run stored no trial"
+            )
+            raise ResultsError(f"{run_dir}: no stored trial series to export ({why})")
         return man.get("experiment"), [(t["name"], run_dir / t["dir"]) for t in man["trials"]]
     if (run_dir / METRICS).is_file():
         m = read_json(run_dir / METRICS)

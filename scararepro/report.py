@@ -229,6 +229,21 @@ def fmt_num(x: Any, digits: int = SIG_DIGITS) -> str:
     return f"{x:.{digits}g}"
 
 
+def fmt_value(x: Any) -> str:
+    """A provenance value as a reader should see it: '—' if missing, 'yes'/'no' for booleans.
+
+    >>> fmt_value(None), fmt_value(True), fmt_value(False), fmt_value([]), fmt_value("abc")
+    ('—', 'yes', 'no', '—', 'abc')
+    """
+    if x is None or x == "" or x == [] or x == {}:
+        return "—"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, list | tuple):
+        return ", ".join(fmt_value(v) for v in x)
+    return str(x)
+
+
 def csv_num(x: Any) -> str:
     """A number written so that it parses back to the identical float."""
     if x is None:
@@ -690,6 +705,7 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
         lstrip_blocks=True,
     )
     env.filters["num"] = fmt_num
+    env.filters["value"] = fmt_value
     env.globals["status_text"] = status_text
     html = env.get_template("report.html.j2").render(
         version=__version__,

@@ -100,6 +100,39 @@ def _cartesian(trj: CartesianLissajous, t: np.ndarray) -> tuple[np.ndarray, np.n
     return q, dq, ddq
 
 
+def unreachable(trj: JointLissajous | CartesianLissajous, T: float, Ts: float) -> str | None:
+    """Why a Cartesian reference cannot be tracked over ``[0, T]`` sampled at ``Ts``, or None.
+
+    The tip must stay in the annulus ``|l1 - l2| <= |p| <= l1 + l2`` [m] and off the
+    singularity ``sin(q2) = 0``; a joint reference is always None.
+
+    >>> from scararepro.config import CartesianLissajous
+    >>> unreachable(CartesianLissajous(space="cartesian"), 1.0, 0.001) is None
+    True
+    >>> unreachable(CartesianLissajous(space="cartesian", centre=(2.0, 0.0)), 1.0, 0.001)
+    "the tip leaves the arm's reach 0.09 m <= |p| <= 0.8 m (|p| = 2 m at t = 0 s)"
+    """
+    if not isinstance(trj, CartesianLissajous):
+        return None
+    t = np.arange(int(round(T / Ts)) + 1) * Ts
+    p = _lissajous(t, trj)[0]
+    r = np.hypot(p[:, 0], p[:, 1])
+    l1, l2 = trj.link_lengths
+    lo, hi = abs(l1 - l2), l1 + l2
+    out = (r > hi) | (r < lo)
+    if out.any():
+        i = int(np.argmax(out))
+        return (
+            f"the tip leaves the arm's reach {lo:.3g} m <= |p| <= {hi:.3g} m "
+            f"(|p| = {r[i]:.3g} m at t = {t[i]:.6g} s)"
+        )
+    try:
+        _cartesian(trj, t)
+    except ValueError as exc:
+        return str(exc)
+    return None
+
+
 def reference(
     trj: JointLissajous | CartesianLissajous, t: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -194,3 +194,21 @@ def test_impossible_out_is_one_line_exit_2(cli, exp_file, tmp_path, bad):
 
 def test_report_of_a_missing_folder_says_so(cli, tmp_path):
     _one_line_error(cli("report", tmp_path / "none"), "no such results folder")
+
+
+def test_export_of_a_sweep_without_series_says_so(cli, tmp_path):
+    out = tmp_path / "runs"
+    res = cli("sweep", _sweep_files(tmp_path), "--out", out, "--workers", "1", "-q")
+    assert res.exit_code == 0, res.stderr
+    _one_line_error(cli("export", out / "prec", "-o", tmp_path / "x"), "store_series: true")
+
+
+def test_cartesian_reference_outside_the_workspace_is_one_line(cli, tmp_path):
+    trial = {
+        "name": "far",
+        "trajectory": {"space": "cartesian", "centre": [2.0, 0.0], "amplitude": [0.1, 0.1]},
+    }
+    cfg = write_experiment(tmp_path / "c.yaml", [trial], DEFAULTS, "cart")
+    res = cli("run", cfg, "--out", tmp_path / "runs")
+    _one_line_error(res, "c.yaml", "trajectory")
+    assert not (tmp_path / "runs").exists()
