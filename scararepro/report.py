@@ -17,12 +17,9 @@ matplotlib and WeasyPrint are imported inside the functions that need them, neve
 
 from __future__ import annotations
 
-import importlib.util
-import io
 import math
 import os
 import re
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,10 +29,10 @@ import pandas as pd
 
 from scararepro import __version__, claims
 from scararepro.check_report import FIGURES, HTML, PDF
+from scararepro.figures import RC, FigureOut, inline_svg, save_figure, write_bytes
 from scararepro.reference import load_reference, reference_row, repo_root
 from scararepro.storage import (
     ResultsError,
-    _atomic,
     experiments,
     read_manifest,
     read_metrics,
@@ -48,22 +45,6 @@ REQUIRED_SERIES = ("t", "q1", "q2", "q1_ref", "q2_ref", "e1", "e2", "u1", "u2")
 SIG_DIGITS = 6
 #: Digits enough to show every printed paper value unchanged (the paper prints <= 8).
 PAPER_DIGITS = 10
-#: Resolution of the PNG figures [dots per inch].
-PNG_DPI = 150
-
-#: matplotlib settings that make the figure files byte-deterministic and text searchable.
-RC: dict[str, Any] = {
-    "svg.hashsalt": "scararepro",
-    "svg.fonttype": "none",
-    "pdf.fonttype": 42,
-    "font.family": "DejaVu Sans",
-    "font.size": 9.0,
-}
-_META = {
-    "svg": {"Date": None, "Creator": f"scararepro {__version__}"},
-    "pdf": {"CreationDate": None, "Creator": f"scararepro {__version__}"},
-    "png": {"Software": f"scararepro {__version__}"},
-}
 
 
 class PdfUnavailable(Exception):
@@ -437,62 +418,6 @@ def metrics_table(exp: ExperimentData) -> tuple[list[str], list[list[str]]]:
 
 
 # ----------------------------------------------------------------------------- figures
-@dataclass
-class FigureOut:
-    """A saved figure: id, caption and its SVG markup ready to inline."""
-
-    id: str
-    number: int
-    title: str
-    caption: str
-    sources: list[str]
-    svg: str = ""
-
-
-def inline_svg(svg: str, prefix: str) -> str:
-    """SVG markup for inlining in HTML: no XML prolog or metadata, ids prefixed (no collisions).
-
-    >>> inline_svg('<?xml version="1.0"?><svg><g id="a" clip-path="url(#b)"/></svg>', "f")
-    '<svg><g id="f-a" clip-path="url(#f-b)"/></svg>'
-    """
-    body = svg[svg.index("<svg") :]
-    body = re.sub(r"\s*<metadata>.*?</metadata>", "", body, count=1, flags=re.S)
-    body = re.sub(r'\bid="([^"]+)"', rf'id="{prefix}-\1"', body)
-    body = re.sub(r"url\(#([^)]+)\)", rf"url(#{prefix}-\1)", body)
-    body = re.sub(r'href="#([^"]+)"', rf'href="#{prefix}-\1"', body)
-    return body
-
-
-def _file_mode() -> int:
-    """``0o666`` minus the umask: the mode ``open()`` would give (mkstemp gives 0o600)."""
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
-def _write_bytes(path: Path, blob: bytes) -> None:
-    """Atomically write ``blob``; the file is readable like any other report file."""
-    _atomic(path, lambda fh: fh.write(blob))
-    os.chmod(path, _file_mode())
-
-
-def save_figure(fig, fig_dir: Path, fid: str) -> str:
-    """Write ``fid.svg``, ``.png`` and ``.pdf`` under ``fig_dir``; return the SVG text."""
-    svg = ""
-    for fmt in ("svg", "png", "pdf"):
-        buf = io.BytesIO()
-        kw: dict[str, Any] = {"format": fmt, "metadata": _META[fmt]}
-        if fmt == "png":
-            kw["dpi"] = PNG_DPI
-        fig.savefig(buf, **kw)
-        # the layout is computed once, on the first save; later formats reuse it
-        fig.set_layout_engine("none")
-        _write_bytes(fig_dir / f"{fid}.{fmt}", buf.getvalue())
-        if fmt == "svg":
-            svg = buf.getvalue().decode("utf-8")
-    return svg
-
-
 def _variants(exp: ExperimentData):
     from scararepro.plots import Variant
 
@@ -604,18 +529,12 @@ def model_doc_sections(path: Path | None = None, max_chars: int = 700) -> list[d
 
 # ----------------------------------------------------------------------------- assembly
 def _sweep_html(runs_dir: Path, fig_dir: Path):
-    """The Sweeps section from ``scararepro.report_sweep.render``, if that module exists."""
+    """The Sweeps section (:func:`scararepro.report_sweep.render`), already escaped HTML."""
     from markupsafe import Markup
 
-    name = "scararepro.report_sweep"
-    if name not in sys.modules and importlib.util.find_spec(name) is None:
-        return None
-    rs = importlib.import_module(name)  # errors inside the module are not hidden
+    from scararepro import report_sweep
 
-    render = getattr(rs, "render", None)
-    if not callable(render):
-        return None
-    return Markup(render(runs_dir, fig_dir))  # noqa: S704 - the module returns escaped HTML
+    return Markup(report_sweep.render(runs_dir, fig_dir))  # noqa: S704 - escaped by render
 
 
 def _differences(paper: dict[str, ExperimentData], ref) -> list[str]:
@@ -675,9 +594,9 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
             sec: dict[str, Any] = {"spec": spec, "exp": exp, "figures": [], "table": None}
             if exp is not None:
                 tab = build_table(spec, exp, ref)
-                _write_bytes(tab_dir / f"{spec.table}.csv", tab.to_csv().encode())
-                _write_bytes(tab_dir / f"{spec.table}.md", tab.to_markdown().encode())
-                _write_bytes(tab_dir / f"{spec.table}.tex", tab.to_latex().encode())
+                write_bytes(tab_dir / f"{spec.table}.csv", tab.to_csv().encode())
+                write_bytes(tab_dir / f"{spec.table}.md", tab.to_markdown().encode())
+                write_bytes(tab_dir / f"{spec.table}.tex", tab.to_latex().encode())
                 sec["table"] = tab
                 sec["figures"] = experiment_figures(spec, exp, fig_dir)
             sections.append(sec)
@@ -730,7 +649,7 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
         css=(Path(__file__).parent / "templates" / "report.css").read_text(encoding="utf-8"),
     )
     index = out_dir / HTML
-    _write_bytes(index, html.encode("utf-8"))
+    write_bytes(index, html.encode("utf-8"))
     if pdf:
         write_pdf(html, out_dir / PDF, base_url=out_dir)
     return index
@@ -751,7 +670,7 @@ def write_pdf(html: str, path: Path, base_url: Path | None = None) -> None:
     logging.getLogger("fontTools").setLevel(logging.ERROR)
     blob = weasyprint.HTML(string=html, base_url=str(base_url or path.parent)).write_pdf()
     assert blob is not None
-    _write_bytes(path, blob)
+    write_bytes(path, blob)
 
 
 __all__: Sequence[str] = (

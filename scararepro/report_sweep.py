@@ -170,7 +170,7 @@ def _band_figure(df: pd.DataFrame, x: str, labels: Sequence[str], title: str):
 
 
 def _figure_html(fig, fig_dir: Path, fid: str, caption: str) -> str:
-    from scararepro.report import inline_svg, save_figure
+    from scararepro.figures import inline_svg, save_figure
 
     svg = save_figure(fig, fig_dir, fid)
     return (
@@ -345,7 +345,7 @@ def render(runs_dir: Path, fig_dir: Path) -> str:
     """The Sweeps section of the report as an escaped HTML fragment (figures inline)."""
     import matplotlib
 
-    from scararepro.report import RC
+    from scararepro.figures import RC
 
     sweeps = find_sweeps(runs_dir)
     if not sweeps:

@@ -14,14 +14,13 @@ import re
 import shutil
 import subprocess
 import sys
-import types
 from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
 import yaml
 
-from scararepro import check_report, report
+from scararepro import check_report, figures, report
 from scararepro.reference import ENV_VAR, ReferenceValuesError, load_reference
 from scararepro.runner import run_experiment, trial_dirname
 from scararepro.storage import ResultsError
@@ -269,10 +268,10 @@ def test_figures_are_byte_identical_across_builds(built, runs, tmp_path):
 
     paper, _ = report.load_results(runs)
     variants = report._variants(paper["exp2-saturations"])
-    with matplotlib.rc_context(report.RC):  # a second build of three of the figures
+    with matplotlib.rc_context(figures.RC):  # a second build of three of the figures
         report.saturation_figure(tmp_path)
-        report.save_figure(plots.fig_control(variants[2]), tmp_path, "fig12")
-        report.save_figure(plots.fig_error_hist(variants), tmp_path, "fig13")
+        figures.save_figure(plots.fig_control(variants[2]), tmp_path, "fig12")
+        figures.save_figure(plots.fig_error_hist(variants), tmp_path, "fig13")
     files = sorted(p.name for p in tmp_path.iterdir())
     assert len(files) == 3 * 3
     for name in files:
@@ -379,15 +378,6 @@ def test_without_paper_experiments_the_report_says_so(small_runs, tmp_path):
 
 
 # ----------------------------------------------------------------------------- wiring
-def test_sweep_hook(monkeypatch, tmp_path):
-    mod = types.ModuleType("scararepro.report_sweep")
-    mod.render = lambda runs_dir, fig_dir: f"<p>{Path(fig_dir).name}</p>"  # type: ignore[attr-defined]
-    monkeypatch.setitem(sys.modules, "scararepro.report_sweep", mod)
-    assert str(report._sweep_html(tmp_path, tmp_path / "figs")) == "<p>figs</p>"
-    monkeypatch.setitem(sys.modules, "scararepro.report_sweep", types.ModuleType("x"))
-    assert report._sweep_html(tmp_path, tmp_path) is None
-
-
 def test_run_does_not_import_matplotlib_or_weasyprint():
     code = ("import sys, scararepro.cli, scararepro.runner, scararepro.console, scararepro.sim, "
             "scararepro.report, scararepro.claims, scararepro.check_report; "
