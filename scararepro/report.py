@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
+from markupsafe import Markup
 
 from scararepro import __version__, claims
 from scararepro.check_report import FIGURES, HTML, PDF
@@ -530,8 +531,6 @@ def model_doc_sections(path: Path | None = None, max_chars: int = 700) -> list[d
 # ----------------------------------------------------------------------------- assembly
 def _sweep_html(runs_dir: Path, fig_dir: Path):
     """The Sweeps section (:func:`scararepro.report_sweep.render`), already escaped HTML."""
-    from markupsafe import Markup
-
     from scararepro import report_sweep
 
     return Markup(report_sweep.render(runs_dir, fig_dir))  # noqa: S704 - escaped by render
@@ -646,7 +645,9 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
         claims_mod=claims,
         paper_specs=PAPER_EXPERIMENTS,
         metrics_table=metrics_table,
-        css=(Path(__file__).parent / "templates" / "report.css").read_text(encoding="utf-8"),
+        css=Markup(  # noqa: S704 - our own stylesheet, trusted; escaping would break it
+            (Path(__file__).parent / "templates" / "report.css").read_text(encoding="utf-8")
+        ),
     )
     index = out_dir / HTML
     write_bytes(index, html.encode("utf-8"))

@@ -431,3 +431,12 @@ def test_sweep_manifests_are_left_to_the_sweep_section(small_runs, tmp_path):
     (sweep / "manifest.json").write_text(json.dumps(man))
     paper, other = report.load_results(small_runs)
     assert paper == {} and [o.name for o in other] == ["other-smoke"]
+
+
+def test_inline_css_is_not_escaped(built):
+    """The stylesheet reaches the browser as written: no entity inside <style>."""
+    html = (built / "index.html").read_text(encoding="utf-8")
+    style = html[html.index("<style>") + len("<style>") : html.index("</style>")]
+    assert not re.search(r"&(#\d+|quot|amp|lt|gt);", style), style[:200]
+    assert 'font-family: "DejaVu Sans", sans-serif' in style
+    assert 'content: " (log)"' in style
