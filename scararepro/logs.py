@@ -23,6 +23,7 @@ import csv
 import difflib
 import hashlib
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -30,7 +31,7 @@ import numpy as np
 import pandas as pd
 
 from scararepro import metrics as metrics_mod
-from scararepro.config import MAX_SAMPLES, LogTrialConfig
+from scararepro.config import MAX_SAMPLES, LogTrialConfig, MetricsConfig
 
 #: Columns every log must have: time, joint angles, references, commands.
 REQUIRED = ("t", "q1", "q2", "q1_ref", "q2_ref", "u1", "u2")
@@ -49,12 +50,49 @@ DT_TOLERANCE = 0.01
 LOG_ANGLE_LIMIT = 8.0 * math.pi
 #: Fewest rows: the second-order differentiator needs three samples.
 MIN_ROWS = 3
+#: Largest ``|q|``, ``|q_ref|`` [rad] a log may hold (about 16 turns). A SCARA joint turns
+#: less than one turn each way; beyond this no stated unit makes the number an angle, it is
+#: a misread (a decimal comma, a sentinel value, a wrong column).
+MAX_ABS_ANGLE = 100.0
+#: Largest ``|dq|``, ``|dq_ref|`` [rad/s] (logged or derived), about 1600 turns/s: far above
+#: any arm (the simulation calls ``|dq| > plant.dq_max`` = 100 rad/s diverged).
+MAX_ABS_VELOCITY = 1e4
+#: Largest ``|u|`` (the paper's normalised command units). The paper's commands are of
+#: order 10 (the sample log's peak is 11); 1e6 is five orders above that, so only a misread
+#: or a logger's "no data" sentinel (1e30, 9.9e37, ...) exceeds it, and ``u**2`` integrals
+#: stay far from overflow. Not a config key yet; see docs/logs.md.
+MAX_ABS_COMMAND = 1e6
+#: Longest stretch of file content quoted in a message (characters, before escaping).
+SHOW_CHARS = 40
 
 _ANGLE_COLS = ("q1", "q2", "q1_ref", "q2_ref", "dq1", "dq2", "dq1_ref", "dq2_ref")
 
 
+def printable(text: str) -> str:
+    """``text`` with every non-printable character escaped as ``repr`` would (NUL, ESC, ...).
+
+    >>> printable("a\\x00b\\x1b[2J")
+    'a\\\\x00b\\\\x1b[2J'
+    """
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
+def show(text: str, limit: int = SHOW_CHARS) -> str:
+    """File content for a message: quoted, escaped, at most ``limit`` characters (+ "...").
+
+    >>> show("t\\x00q1")
+    "'t\\\\x00q1'"
+    >>> show("x" * 50, 4)
+    "'xxxx'..."
+    """
+    return repr(text[:limit]) + ("..." if len(text) > limit else "")
+
+
 class LogError(Exception):
-    """A log file that cannot be used as it is. ``str()`` is one line."""
+    """A log file that cannot be used as it is. ``str()`` is one printable line."""
+
+    def __init__(self, msg: str) -> None:
+        super().__init__(printable(" ".join(str(msg).split())))
 
 
 @dataclass
@@ -159,9 +197,12 @@ def _check_columns(path: Path, names: list[str]) -> tuple[list[str], list[str]]:
         extra = [n for n in names if n not in LOG_COLUMNS]
         close = difflib.get_close_matches(c, extra, n=1, cutoff=0.6)
         hint = f"; found {close[0]!r}, did you mean {c!r}?" if close else ""
+        found = ", ".join(show(n, 20) for n in names[:20]) + (", ..." if len(names) > 20 else "")
+        if len(names) == 1 and ";" in names[0]:
+            hint += "; the header looks semicolon-separated, expected commas (and decimal points)"
         raise LogError(
             f"{path}: missing column {c!r}{hint} (required: {', '.join(REQUIRED)}; "
-            f"found: {', '.join(names) or 'none'})"
+            f"found: {found or 'none'})"
         )
     warnings = []
     for n in names:
@@ -197,18 +238,125 @@ def _numeric(path: Path, df: pd.DataFrame, row0: int, line0: int | None) -> pd.D
                 where = f" (line {line0 + i})" if line0 is not None else ""
                 raise LogError(
                     f"{path}: row {row0 + i}{where}, column {c!r}: "
-                    f"expected a number, got {col.iloc[i]!r}"
+                    f"expected a number, got {show(str(col.iloc[i]))}"
                 )
             col = num
         out[c] = col.to_numpy(dtype=np.float64)
     return pd.DataFrame(out)
 
 
+#: Leading bytes of files that are not text tables, and what to say about them.
+_MAGIC = (
+    (b"\x1f\x8b", "a gzip-compressed file; decompress it first (gunzip)"),
+    (b"PK\x03\x04", "a ZIP archive (an .xlsx workbook?); export the sheet as CSV"),
+    (b"PAR1", "a Parquet file; name it .parquet or set format: parquet"),
+    (b"\xff\xfe", "UTF-16 text; save it as UTF-8"),
+    (b"\xfe\xff", "UTF-16 text; save it as UTF-8"),
+)
+
+
+def _sniff_text(path: Path) -> None:
+    """Refuse a file that is not UTF-8 text (compressed, archive, UTF-16, binary)."""
+    with open(path, "rb") as fh:
+        head = fh.read(4096)
+    for magic, what in _MAGIC:
+        if head.startswith(magic):
+            raise LogError(f"{path}: not a CSV text file but {what}")
+    if b"\x00" in head:
+        raise LogError(
+            f"{path}: contains NUL bytes in its first {len(head)} bytes (binary, or UTF-16/32 "
+            "without a BOM?); expected a UTF-8 CSV text file"
+        )
+
+
+_INT = re.compile(r"\s*[+-]?\d+")
+_DIGITS = re.compile(r"\d+(?:[eE][+-]?\d+)?\s*")
+
+
+def _decimal_comma(fields: list[str], names: list[str]) -> str:
+    """A hint when two neighbouring fields read like one number split at a decimal comma.
+
+    Of several candidates (``int`` then digits), the one with the longest digit tail.
+    """
+    pairs = [
+        i
+        for i in range(len(fields) - 1)
+        if _INT.fullmatch(fields[i]) and _DIGITS.fullmatch(fields[i + 1])
+    ]
+    if not pairs:
+        return ""
+    i = max(pairs, key=lambda k: len(fields[k + 1].strip()))
+    num = f"{fields[i].strip()},{fields[i + 1].strip()}"
+    col = f" in column {names[i]!r}" if i < len(names) else ""
+    fixed = num.replace(",", ".")
+    return f"; a decimal comma{col}? {show(num)} reads as two fields, write {show(fixed)}"
+
+
+def _field_error(path: Path, names: list[str], skip: int) -> LogError | None:
+    """The first data row whose field count differs from the header's, as an error.
+
+    Exact and slow (Python's csv module); called only when the fast check found one.
+    """
+    n = len(names)
+    with open(path, encoding="utf-8-sig", errors="replace", newline="") as fh:
+        reader = csv.reader(fh)
+        row = 0
+        for k, fields in enumerate(reader):
+            if k <= skip or not fields:  # comments, the header, blank lines (as pandas)
+                continue
+            row += 1
+            if len(fields) != n:
+                hint = _decimal_comma(fields, names) if len(fields) > n else ""
+                return LogError(
+                    f"{path}: row {row} (line {reader.line_num}): {len(fields)} fields, "
+                    f"expected {n} (one per header column){hint}; "
+                    f"got {show(','.join(fields))}"
+                )
+    return None
+
+
+def _check_fields(path: Path, names: list[str], skip: int) -> None:
+    """Every data row has as many fields as the header (pyarrow's parser, multithreaded).
+
+    pandas does not check this: a row with an extra field is read shifted or has its
+    first field taken as an index, a short row is padded with NaN.
+    """
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    found: list[int] = []
+
+    def handler(row) -> str:
+        found.append(row.actual_columns)
+        return "error"
+
+    gen = [f"c{i}" for i in range(len(names))]
+    try:
+        reader = pacsv.open_csv(
+            path,
+            read_options=pacsv.ReadOptions(skip_rows=skip + 1, column_names=gen),
+            parse_options=pacsv.ParseOptions(invalid_row_handler=handler),
+            convert_options=pacsv.ConvertOptions(
+                include_columns=gen[:1], column_types={gen[0]: pa.binary()}
+            ),
+        )
+        for _ in reader:
+            pass
+    except pa.ArrowInvalid:
+        if not found:  # not a field count problem: let pandas name it
+            return
+    if found:
+        err = _field_error(path, names, skip)
+        if err is not None:
+            raise err
+
+
 def _read_csv(path: Path, cols: list[str] | None) -> tuple[pd.DataFrame, int]:
     """Read the needed CSV columns in chunks; returns the frame and the header's line."""
+    _sniff_text(path)
     skip = 0
     first = ""
-    with open(path, encoding="utf-8", errors="replace", newline="") as fh:
+    with open(path, encoding="utf-8-sig", errors="replace", newline="") as fh:
         for line in fh:
             if line.startswith("#"):
                 skip += 1
@@ -222,11 +370,17 @@ def _read_csv(path: Path, cols: list[str] | None) -> tuple[pd.DataFrame, int]:
     names = [c.strip() for c in next(csv.reader([first]))]
     if cols is None:
         return pd.DataFrame(columns=names), skip + 1
+    _check_fields(path, names, skip)
     idx = [names.index(c) for c in cols]
     parts, n = [], 0
     try:
         reader = pd.read_csv(
-            path, skiprows=skip, usecols=idx, chunksize=CSV_CHUNK_ROWS, skipinitialspace=True
+            path,
+            skiprows=skip,
+            usecols=idx,
+            chunksize=CSV_CHUNK_ROWS,
+            skipinitialspace=True,
+            encoding="utf-8-sig",
         )
         for chunk in reader:
             chunk.columns = [names[i] for i in sorted(idx)]
@@ -236,7 +390,7 @@ def _read_csv(path: Path, cols: list[str] | None) -> tuple[pd.DataFrame, int]:
                 raise _too_many(path, n)
     except (pd.errors.ParserError, UnicodeDecodeError) as exc:
         msg = " ".join(str(exc).split())
-        raise LogError(f"{path}: not a valid CSV table ({msg})") from None
+        raise LogError(f"{path}: not a valid CSV table ({show(msg, 120)})") from None
     df = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=cols)
     return df, skip + 1
 
@@ -335,6 +489,7 @@ def read_log(
             )
     if n < MIN_ROWS:
         raise LogError(f"{path}: {n} data rows; expected at least {MIN_ROWS}")
+    _check_ranges(path, a, angle, time, where)
     t = a.pop("t")
     d = np.diff(t)
     bad = np.flatnonzero(d <= 0)
@@ -405,6 +560,18 @@ def read_log(
     else:
         dq_ref = derivative(q_ref, dt)
         derived.append("dq_ref")
+    for name, v, src in (("dq", dq, "q"), ("dq_ref", dq_ref, "q_ref")):
+        if name in derived:
+            fast = np.argwhere(np.abs(v) > MAX_ABS_VELOCITY)
+            if fast.size:
+                i, j = (int(x) for x in fast[0])
+                at = where(i) if not resampled else f"sample {i + 1}"
+                raise LogError(
+                    f"{path}: {at}, column '{name}{j + 1}' (derived from '{src}{j + 1}' by "
+                    f"finite differences): |{name}{j + 1}| = {abs(v[i, j]):.4g} rad/s > "
+                    f"{MAX_ABS_VELOCITY:g} rad/s; expected a physical velocity (does the angle "
+                    "jump or wrap around there? is units.time right?)"
+                )
     dh = np.stack([a["delta_hat1"], a["delta_hat2"]], 1) if "delta_hat1" in a else None
     return LogData(
         path=path, format=kind, sha256=_sha256(path), t=t, q=q, dq=dq, q_ref=q_ref,
@@ -413,9 +580,61 @@ def read_log(
     )  # fmt: skip
 
 
+def _check_ranges(path: Path, a: dict[str, np.ndarray], angle: str, time: str, where) -> None:
+    """Refuse values beyond any physical range for the stated units (docs/logs.md).
+
+    Checked on the logged numbers, in the log's own units, so rows are exact:
+    ``|q|, |q_ref| <= MAX_ABS_ANGLE`` rad, ``|dq|, |dq_ref| <= MAX_ABS_VELOCITY`` rad/s,
+    ``|u| <= MAX_ABS_COMMAND``.
+    """
+    to_rad = math.pi / 180.0 if angle == "deg" else 1.0
+    per_s = 1000.0 if time == "ms" else 1.0
+    vel = f"{angle}/{time}"
+    limits = {
+        c: (MAX_ABS_ANGLE / to_rad, angle, f"{MAX_ABS_ANGLE:g} rad", "a joint angle")
+        for c in ("q1", "q2", "q1_ref", "q2_ref")
+    }
+    limits |= {
+        c: (MAX_ABS_VELOCITY / (to_rad * per_s), vel, f"{MAX_ABS_VELOCITY:g} rad/s", "a velocity")
+        for c in ("dq1", "dq2", "dq1_ref", "dq2_ref")
+    }
+    limits |= {
+        c: (
+            MAX_ABS_COMMAND,
+            "",
+            "logs.MAX_ABS_COMMAND, normalised command units",
+            "an applied command",
+        )
+        for c in ("u1", "u2")
+    }
+    for c, (lim, unit, stated, what) in limits.items():
+        if c not in a:
+            continue
+        big = np.flatnonzero(np.abs(a[c]) > lim)
+        if not big.size:
+            continue
+        i = int(big[0])
+        v = abs(float(a[c][i]))
+        bound = f"{lim:.6g} {unit}".rstrip()
+        if bound != stated:
+            bound += f" ({stated})"
+        hint = ""
+        if angle == "rad" and c.startswith("q") and v * math.pi / 180.0 <= lim:
+            hint = " (are the angles in degrees? set units.angle: deg)"
+        raise LogError(
+            f"{path}: {where(i)}, column {c!r}: |{c}| = "
+            + f"{v:.4g} {unit}".rstrip()
+            + f" > {bound}; expected {what}{hint}"
+        )
+
+
 def read_trial_log(cfg: LogTrialConfig, *, strict: bool = False) -> LogData:
-    """:func:`read_log` with a log trial's settings; ``strict`` turns unit warnings to errors."""
-    return read_log(
+    """:func:`read_log` with a log trial's settings; ``strict`` turns unit warnings to errors.
+
+    The trial's metrics are computed once here too, so that a log whose metrics come out
+    non-finite is refused before anything is written (:func:`trial_metrics`).
+    """
+    data = read_log(
         Path(cfg.path),
         fmt=cfg.format,
         angle=cfg.units.angle,
@@ -423,6 +642,8 @@ def read_trial_log(cfg: LogTrialConfig, *, strict: bool = False) -> LogData:
         resample=cfg.resample,
         unit_check="error" if strict else cfg.unit_check,
     )
+    trial_metrics(cfg, data)
+    return data
 
 
 # --------------------------------------------------------------------------- result shape
@@ -447,12 +668,52 @@ def to_series(data: LogData, alpha, links: tuple[float, float]) -> pd.DataFrame:
     return pd.DataFrame(np.hstack(cols), columns=list(SERIES_COLUMNS))
 
 
+def compute_kwargs(metrics_cfg: MetricsConfig) -> dict:
+    """Every :class:`MetricsConfig` field as a keyword of :func:`scararepro.metrics.compute`.
+
+    Built from ``model_dump()``, so a new field cannot be forgotten (``compute`` raises
+    TypeError for a field it does not take).
+    """
+    return {"units": metrics_cfg.units, "chatter_window": metrics_cfg.chatter_window}
+
+
+#: Metrics that are NaN by definition in a case, and the case: ITAE/IAE when IAE = 0.
+_NAN_BY_DEFINITION = {"ITAE_over_IAE": lambda m: m["IAE"] == 0}
+#: The log columns each metric is computed from (for messages).
+_METRIC_COLUMNS = {"u": "t, u1, u2", "tv_u": "t, u1, u2", "chatter": "t, u1, u2"}
+
+
+def trial_metrics(cfg: LogTrialConfig, data: LogData) -> dict[str, float]:
+    """:func:`scararepro.metrics.compute` of a logged trial, refused when not finite.
+
+    Raises
+    ------
+    LogError
+        When a metric overflows (e.g. ``t`` spans 1e300 s), naming the metric.
+    """
+    e = data.q - data.q_ref
+    try:
+        with np.errstate(all="ignore"):  # overflow is reported below, not as a warning
+            m = metrics_mod.compute(data.t, e, data.u, **compute_kwargs(cfg.metrics))
+    except OverflowError as exc:  # e.g. the chatter window in samples overflows an int
+        raise LogError(
+            f"{data.path}: the metrics cannot be computed ({exc}); "
+            f"the time step dt = {data.dt:.4g} s is not a sampling step"
+        ) from None
+    for k, v in m.items():
+        if math.isfinite(v) or (k in _NAN_BY_DEFINITION and _NAN_BY_DEFINITION[k](m)):
+            continue
+        src = next((c for p, c in _METRIC_COLUMNS.items() if k.startswith(p)), "t, q, q_ref")
+        raise LogError(
+            f"{data.path}: metric {k!r} = {v} is not finite (from columns {src}; t spans "
+            f"{float(data.t[-1]):.4g} s); expected finite metrics: are t and its units right?"
+        )
+    return m
+
+
 def log_metrics(cfg: LogTrialConfig, data: LogData) -> dict:
     """The ``metrics.json`` payload of a logged trial (same keys as a simulated one)."""
-    e = data.q - data.q_ref
-    m = metrics_mod.compute(
-        data.t, e, data.u, units=cfg.metrics.units, chatter_window=cfg.metrics.chatter_window
-    )
+    m = trial_metrics(cfg, data)
     return {
         "schema_version": metrics_mod.METRICS_SCHEMA,
         "trial": cfg.name,

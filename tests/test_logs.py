@@ -114,7 +114,21 @@ BAD_CASES = {
     "irregular.csv": ["row 6 (line 7)", "irregular sampling", "1%", "resample: linear"],
     "half_pair.csv": ["'dq1' is present but 'dq2' is missing"],
     "duplicate_column.csv": ["'q1' appears more than once"],
-}
+    # issue 11 item 6: a log is read as it is or refused
+    "decimal_comma.csv": [
+        "row 3 (line 4)", "8 fields, expected 7", "decimal comma in column 'q2'", "'1,2'",
+    ],
+    "short_row.csv": ["row 4 (line 5)", "6 fields, expected 7"],
+    "huge_angle.csv": ["row 4 (line 5)", "column 'q1'", "1e+300 rad > 100 rad"],
+    "huge_velocity.csv": ["row 3 (line 4)", "column 'dq2'", "2e+04 rad/s > 10000 rad/s"],
+    "huge_command.csv": ["row 5 (line 6)", "column 'u1'", "1e+07 > 1e+06", "MAX_ABS_COMMAND"],
+    "angle_jump.csv": ["row 4 (line 5)", "column 'dq2' (derived from 'q2'", "> 10000 rad/s"],
+    "huge_time.csv": ["metric 'ITAE' = inf is not finite", "columns t, q, q_ref"],
+    "utf16.csv": ["UTF-16", "save it as UTF-8"],
+    "gzip.csv": ["gzip-compressed"],
+    "nul_bytes.csv": ["NUL bytes"],
+    "control_chars.csv": ["missing column 't'", "'\\x1b[31mt'", "'u2\\x07'"],
+}  # fmt: skip
 
 
 def test_every_bad_fixture_has_a_case():
@@ -143,6 +157,7 @@ def test_bad_log_one_line_error_exit_2_nothing_touched(name, stored, tmp_path):
     assert res.exit_code == 2, res.output
     err = res.stderr.strip()
     assert err.startswith("error: ") and "\n" not in err, err
+    assert err.isprintable(), f"raw control characters in {err!r}"
     assert name in err
     for frag in BAD_CASES[name]:
         assert frag in err, (frag, err)
@@ -150,6 +165,50 @@ def test_bad_log_one_line_error_exit_2_nothing_touched(name, stored, tmp_path):
     after = sorted(p for p in (out / "logs").rglob("*") if p.is_file())
     assert after == sorted(before), "files were added or removed"
     assert all(p.read_bytes() == before[p] for p in after), "a stored file changed"
+
+
+def test_bad_logs_no_numpy_warnings(recwarn):
+    """The refused logs are refused by a check, not after numpy overflow warnings."""
+    for name in ("huge_angle.csv", "huge_time.csv"):
+        with pytest.raises(logs.LogError):
+            logs.read_trial_log(LogTrialConfig(name="x", source="log", path=str(BAD / name)))
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+
+
+def test_range_limits_are_in_the_stated_units(tmp_path):
+    """The bounds are physical: the same numbers in deg and ms are judged after conversion."""
+    with pytest.raises(logs.LogError, match=r"5729\.58 deg \(100 rad\)"):
+        logs.read_log(BAD / "huge_angle.csv", angle="deg")
+    t = np.arange(20) * 0.01
+    analytic_log(tmp_path / "a.csv", t)
+    df = pd.read_csv(tmp_path / "a.csv")
+    df["q1"] = 200.0  # rad: beyond the bound, but 200 deg is an angle
+    df.to_csv(tmp_path / "a.csv", index=False)
+    with pytest.raises(logs.LogError, match=r"row 1 \(line 2\).*in degrees\? set units\.angle"):
+        logs.read_log(tmp_path / "a.csv")
+    assert logs.read_log(tmp_path / "a.csv", angle="deg").q[0, 0] == pytest.approx(np.deg2rad(200))
+
+
+def test_field_count_checked_with_comments_blank_lines_and_extra_columns(tmp_path):
+    """Line numbers count the comment lines; blank lines are skipped (not rows)."""
+    t = np.arange(10) * 0.01
+    analytic_log(tmp_path / "a.csv", t, note=["x"] * 10)
+    lines = (tmp_path / "a.csv").read_text().splitlines()
+    assert len(logs.read_log(tmp_path / "a.csv").t) == 10, "an ignored text column is fine"
+    lines[6] += ",extra"
+    (tmp_path / "b.csv").write_text("\n".join(["# c", "# c", *lines[:4], "", *lines[4:]]) + "\n")
+    with pytest.raises(logs.LogError, match=r"row 6 \(line 10\): 9 fields, expected 8"):
+        logs.read_log(tmp_path / "b.csv")
+
+
+def test_utf8_bom_is_read(tmp_path):
+    """A UTF-8 byte-order mark (spreadsheet exports) is not part of the first column's name."""
+    t = np.arange(10) * 0.01
+    analytic_log(tmp_path / "a.csv", t)
+    (tmp_path / "b.csv").write_bytes(b"\xef\xbb\xbf" + (tmp_path / "a.csv").read_bytes())
+    np.testing.assert_array_equal(
+        logs.read_log(tmp_path / "b.csv").q, logs.read_log(tmp_path / "a.csv").q
+    )
 
 
 def test_unit_mismatch_warns_then_strict_refuses(tmp_path):
