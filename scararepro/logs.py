@@ -674,7 +674,7 @@ def compute_kwargs(metrics_cfg: MetricsConfig) -> dict:
     Built from ``model_dump()``, so a new field cannot be forgotten (``compute`` raises
     TypeError for a field it does not take).
     """
-    return {"units": metrics_cfg.units, "chatter_window": metrics_cfg.chatter_window}
+    return metrics_cfg.model_dump()
 
 
 #: Metrics that are NaN by definition in a case, and the case: ITAE/IAE when IAE = 0.

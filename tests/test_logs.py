@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import json
 import math
 from pathlib import Path
@@ -10,11 +11,13 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from scararepro import logs
+from scararepro import logs, metrics
 from scararepro.cli import app
-from scararepro.config import ConfigError, LogTrialConfig, load_experiment
+from scararepro.config import ConfigError, LogTrialConfig, MetricsConfig, load_experiment
 from scararepro.model import forward_kinematics
 from scararepro.sim import SERIES_COLUMNS
 
@@ -347,3 +350,49 @@ def test_sample_log_and_its_twin(tmp_path):
             "regenerate the sample with tests/data/logs/make_sample.py"
         )
     assert log["max_abs_e2"] <= twin["max_abs_e2"], "decimation cannot raise a maximum"
+
+
+# --------------------------------------------------------------------------- metrics config
+_SAMPLE_DATA: list = []
+
+
+def sample_data() -> logs.LogData:
+    """The sample log, read once per session (hypothesis examples share it)."""
+    if not _SAMPLE_DATA:
+        _SAMPLE_DATA.append(logs.read_log(SAMPLE))
+    return _SAMPLE_DATA[0]
+
+
+def log_cfg(**metrics) -> LogTrialConfig:
+    return LogTrialConfig(name="l", source="log", path=str(SAMPLE), metrics=metrics)
+
+
+@pytest.mark.parametrize("skip", [0.0, 2.0])
+def test_log_metrics_honour_chatter_skip(skip):
+    """Issue 10: a logged trial's chattering index leaves out the first ``chatter_skip`` s."""
+    d = sample_data()
+    got = logs.log_metrics(log_cfg(chatter_skip=skip), d)
+    want = metrics.compute(d.t, d.q - d.q_ref, d.u, chatter_skip=skip)
+    assert got["chatter_pct_u1"] == want["chatter_pct_u1"], (skip, got["chatter_pct_u1"])
+
+
+def test_compute_kwargs_cover_every_metrics_field():
+    """Every MetricsConfig field reaches metrics.compute (a new field cannot be forgotten)."""
+    kw = logs.compute_kwargs(MetricsConfig())
+    assert set(kw) == set(MetricsConfig.model_fields)
+    assert set(kw) <= set(inspect.signature(metrics.compute).parameters)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    units=st.sampled_from(["rad", "deg"]),
+    window=st.floats(1e-3, 1.0, allow_nan=False),
+    skip=st.floats(0.0, 6.0, allow_nan=False),
+)
+def test_log_metrics_equal_compute_for_any_metrics_config(units, window, skip):
+    """Logged-trial metrics are metrics.compute on the same t, e, u for any MetricsConfig."""
+    d = sample_data()
+    mc = {"units": units, "chatter_window": window, "chatter_skip": skip}
+    got = logs.log_metrics(log_cfg(**mc), d)
+    want = metrics.compute(d.t, d.q - d.q_ref, d.u, **mc)
+    assert {k: got[k] for k in want} == want
