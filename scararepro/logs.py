@@ -340,8 +340,11 @@ def _check_fields(path: Path, names: list[str], skip: int) -> None:
                 include_columns=gen[:1], column_types={gen[0]: pa.binary()}
             ),
         )
-        for _ in reader:
-            pass
+        rows = 0
+        for batch in reader:  # only a count is kept: bounded memory
+            rows += batch.num_rows
+            if rows > MAX_ROWS:
+                raise _too_many(path, rows)
     except pa.ArrowInvalid:
         if not found:  # not a field count problem: let pandas name it
             return

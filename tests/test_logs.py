@@ -204,6 +204,12 @@ def test_field_count_checked_with_comments_blank_lines_and_extra_columns(tmp_pat
         logs.read_log(tmp_path / "b.csv")
 
 
+def test_semicolon_separated_log_gets_a_hint(tmp_path):
+    (tmp_path / "s.csv").write_text("t;q1;q2;q1_ref;q2_ref;u1;u2\n0;0,1;0;0;0;0;0\n")
+    with pytest.raises(logs.LogError, match=r"missing column 't'.*semicolon-separated"):
+        logs.read_log(tmp_path / "s.csv")
+
+
 def test_utf8_bom_is_read(tmp_path):
     """A UTF-8 byte-order mark (spreadsheet exports) is not part of the first column's name."""
     t = np.arange(10) * 0.01
