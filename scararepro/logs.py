@@ -307,8 +307,9 @@ def _field_error(path: Path, names: list[str], skip: int) -> LogError | None:
             row += 1
             if len(fields) != n:
                 hint = _decimal_comma(fields, names) if len(fields) > n else ""
+                got = f"{len(fields)} field" + ("s" if len(fields) != 1 else "")
                 return LogError(
-                    f"{path}: row {row} (line {reader.line_num}): {len(fields)} fields, "
+                    f"{path}: row {row} (line {reader.line_num}): {got}, "
                     f"expected {n} (one per header column){hint}; "
                     f"got {show(','.join(fields))}"
                 )
