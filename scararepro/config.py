@@ -226,6 +226,36 @@ class MLPConfig(_Model):
     seed: int = 0
 
 
+def _registered(registry: str, what: str, v: str) -> str:
+    """``v`` if it names an entry of ``scararepro.controllers.<registry>``, else ValueError.
+
+    The registries live with their implementations; they are read when a config is
+    validated, never at import (the core imports this module, not the reverse).
+    """
+    from scararepro import controllers
+
+    names = getattr(controllers, registry)
+    if v not in names:
+        raise ValueError(f"unknown {what} {v!r}; expected one of {sorted(names)}")
+    return v
+
+
+def _is_off(section: Any) -> bool:
+    """Whether an optional section is off: its ``is_off()``, else equal to its default."""
+    off = getattr(section, "is_off", None)
+    return bool(off()) if callable(off) else section == type(section)()
+
+
+def optional_section(default: Any) -> Any:
+    """A config section that is left out of the dump (and so of the config hash) while it
+    is off (:func:`_is_off`): adding one to the schema keeps every stored config hash.
+
+    The one rule for sections added after the hash was fixed (``controller.robust``, a
+    new observer's settings): ``name: Section = optional_section(Section())``.
+    """
+    return Field(default=default, exclude_if=_is_off)
+
+
 class RobustAdaptation(_Model):
     """Robust modification of the weight laws (29)-(30) (Ioannou & Sun, *Robust Adaptive
     Control*, 1996, ch. 8). With ``dW = gain * dt * (regressor x s)`` the nominal step:
@@ -238,45 +268,75 @@ class RobustAdaptation(_Model):
       (each weight array separately).
 
     Applies to the GRNN weights and to the MLP's output weights (its hidden layer keeps
-    plain backpropagation, except under ``deadzone``, which stops every update).
+    plain backpropagation, except under ``deadzone``, which stops every update). The kinds
+    are the entries of ``scararepro.controllers.ROBUST_LAWS``.
     """
 
-    kind: Literal["none", "sigma", "emod", "deadzone", "projection"] = "none"
+    kind: str = "none"
     sigma: NonNeg = 0.0
     nu: NonNeg = 0.0
     d0: NonNeg = 0.0
     bound: Pos | None = None
 
+    @field_validator("kind")
+    @classmethod
+    def _known(cls, v: str) -> str:
+        return _registered("ROBUST_LAWS", "robust kind", v)
+
     @model_validator(mode="after")
     def _needs(self) -> RobustAdaptation:
-        need = {"sigma": "sigma", "emod": "nu", "deadzone": "d0", "projection": "bound"}
-        key = need.get(self.kind)
+        if self.kind == "none":
+            return self
+        from scararepro.controllers import ROBUST_LAWS
+
+        key = ROBUST_LAWS[self.kind].param
         if key is not None and not getattr(self, key):
             raise ValueError(f"robust kind {self.kind!r} needs {key} > 0")
         return self
 
+    def is_off(self) -> bool:
+        """Off (left out of the config hash) when ``kind`` is ``none``."""
+        return self.kind == "none"
+
 
 class ControllerConfig(_Model):
-    kind: Literal["smc", "grnn", "mlp"] = "grnn"
+    """The SMC and its observer. ``kind``, ``law_form``, ``loop`` and ``robust.kind`` name
+    entries of the registries in ``scararepro.controllers``."""
+
+    kind: str = "grnn"
     #: ``paper``: eq. (13) as printed (closed loop eq. 14); ``textbook``: also cancels alpha*de.
-    law_form: Literal["paper", "textbook"] = "paper"
+    law_form: str = "paper"
     gains: Gains = Gains()
     #: Which Coriolis the controller's nominal model uses: eq. (4) as printed, or consistent.
     model_coriolis: Literal["printed", "consistent"] = "printed"
     #: Algebraic loop delta_hat(u) <-> u(delta_hat): exact 2x2 solve, or previous sample's u.
-    loop: Literal["solve", "previous"] = "solve"
+    loop: str = "solve"
     #: Signal that drives eqs. (29)-(30): the law's own saturation, or always sin(atan).
     adaptation_signal: Literal["saturation", "sin_atan"] = "saturation"
     grnn: GRNNConfig = GRNNConfig()
     mlp: MLPConfig = MLPConfig()
-    #: Robust adaptation (issue 6). Left out of the dump (and the config hash) when
-    #: ``kind`` is ``none``, so configs and results written before it keep their hashes.
-    robust: RobustAdaptation = Field(
-        default=RobustAdaptation(), exclude_if=lambda v: v.kind == "none"
-    )
+    #: Robust adaptation (issue 6); off (kind none) it is left out of the config hash.
+    robust: RobustAdaptation = optional_section(RobustAdaptation())
+
+    @field_validator("kind")
+    @classmethod
+    def _kind(cls, v: str) -> str:
+        return _registered("CONTROLLERS", "controller kind", v)
+
+    @field_validator("law_form")
+    @classmethod
+    def _law_form(cls, v: str) -> str:
+        return _registered("LAW_FORMS", "law form", v)
+
+    @field_validator("loop")
+    @classmethod
+    def _loop(cls, v: str) -> str:
+        return _registered("LOOPS", "loop", v)
 
 
 class SaturationConfig(_Model):
+    """The saturation of the law: an entry of ``scararepro.saturation.SATURATIONS``."""
+
     kind: str = "sin_atan"
 
     @field_validator("kind")

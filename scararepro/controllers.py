@@ -13,7 +13,16 @@ depends on ``u`` and ``u`` on ``delta^``, the law is solved explicitly:
 ``(I + M^ B) u = v - M^ a`` (``loop="solve"``), or ``delta^`` uses the previous sample's
 ``u`` (``loop="previous"``). Weights follow eqs. (29)-(30) by forward Euler at ``Ts``.
 
-Registry: :data:`CONTROLLERS` maps ``kind`` to an observer factory.
+Registries (one entry per variant, each with what every consumer needs):
+
+* :data:`CONTROLLERS`: ``controller.kind`` -> :class:`ControllerKind` (observer factory,
+  the name of its config section in ``ControllerConfig``, its compiled-engine code);
+* :data:`ROBUST_LAWS`: ``controller.robust.kind`` -> :class:`RobustLaw`;
+* :data:`LAW_FORMS`, :data:`LOOPS`: ``controller.law_form`` and ``controller.loop``.
+
+The config schema validates those keys against these names, and the compiled engine
+(``engine.py``) reads its codes from them; an entry with ``engine_code=None`` runs on the
+reference loop only.
 """
 
 from __future__ import annotations
@@ -21,13 +30,15 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from itertools import product
-from typing import Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from scararepro.config import ControllerConfig, GRNNConfig, MLPConfig, RobustAdaptation
 from scararepro.model import ArmParams, bias, mass_matrix, nominal_params
 from scararepro.saturation import SATURATIONS, SaturationFn
+
+if TYPE_CHECKING:  # the schema validates its kinds against the registries below
+    from scararepro.config import ControllerConfig, GRNNConfig, MLPConfig, RobustAdaptation
 
 #: Smallest span [rad or rad/s] of an observer input: a coordinate the reference keeps
 #: (nearly) constant is scaled as if it spanned this much, not blown up by 1/span.
@@ -66,23 +77,95 @@ class NoObserver:
         return 0.0, 0.0
 
 
+def _step_plain(w: np.ndarray, step: np.ndarray, gain: float, dt: float, rb, s) -> None:
+    w += step
+
+
+def _step_sigma(w: np.ndarray, step: np.ndarray, gain: float, dt: float, rb, s) -> None:
+    w += step - (dt * gain * rb.sigma) * w
+
+
+def _step_emod(w: np.ndarray, step: np.ndarray, gain: float, dt: float, rb, s) -> None:
+    w += step - (dt * gain * rb.nu * float(np.linalg.norm(s))) * w
+
+
+def _step_projection(w: np.ndarray, step: np.ndarray, gain: float, dt: float, rb, s) -> None:
+    w += step
+    n = float(np.linalg.norm(w))
+    if n > rb.bound:
+        w *= rb.bound / n
+
+
+def _deadzone_holds(rb, r: np.ndarray) -> bool:
+    return float(np.max(np.abs(r))) < rb.d0
+
+
+@dataclass(frozen=True)
+class RobustLaw:
+    """A robust modification of the weight laws (29)-(30) (``controller.robust.kind``).
+
+    Attributes
+    ----------
+    name : its ``kind``.
+    step : ``step(w, dW, gain, dt, robust, s)`` applies the nominal step ``dW`` to ``w``
+        in place, modified.
+    param : the ``RobustAdaptation`` field that must be > 0 for this kind, or None.
+    holds : ``holds(robust, r) -> bool``: True stops every update this sample (dead zone).
+    engine_code : the compiled engine's code (``engine.R_*``), None if not compiled.
+    description : one line.
+    """
+
+    name: str
+    step: Callable[..., None]
+    param: str | None
+    holds: Callable[[Any, np.ndarray], bool] | None
+    engine_code: int | None
+    description: str = ""
+
+
+ROBUST_LAWS: dict[str, RobustLaw] = {
+    r.name: r
+    for r in (
+        RobustLaw("none", _step_plain, None, None, 0, "W += dW (the paper's laws)"),
+        RobustLaw("sigma", _step_sigma, "sigma", None, 1, "sigma-modification (leakage)"),
+        RobustLaw("emod", _step_emod, "nu", None, 2, "e-modification"),
+        RobustLaw("deadzone", _step_plain, "d0", _deadzone_holds, 3, "no update in |r| < d0"),
+        RobustLaw("projection", _step_projection, "bound", None, 4, "||W||_F <= bound"),
+    )
+}
+
+
 def adapt(w: np.ndarray, step: np.ndarray, gain: float, dt: float, rb, s: np.ndarray) -> None:
     """Apply one weight step ``step`` (the nominal ``gain dt regressor s``) to ``w`` in place,
-    with the robust modification ``rb`` (:class:`scararepro.config.RobustAdaptation`).
+    with the robust modification ``rb`` (:class:`scararepro.config.RobustAdaptation`, or
+    None for none) as its :data:`ROBUST_LAWS` entry says.
 
     ``kind = none`` is exactly ``w += step``. ``deadzone`` is applied by the caller (no
     update at all inside the zone), so here it is the nominal step.
     """
-    if rb.kind == "sigma":
-        w += step - (dt * gain * rb.sigma) * w
-    elif rb.kind == "emod":
-        w += step - (dt * gain * rb.nu * float(np.linalg.norm(s))) * w
-    else:
-        w += step
-        if rb.kind == "projection":
-            n = float(np.linalg.norm(w))
-            if n > rb.bound:
-                w *= rb.bound / n
+    law = ROBUST_LAWS["none"] if rb is None else ROBUST_LAWS[rb.kind]
+    law.step(w, step, gain, dt, rb, s)
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A named option of the control law (``law_form``, ``loop``) and its engine code."""
+
+    name: str
+    engine_code: int
+    description: str = ""
+
+
+#: ``controller.law_form``: eq. (13) as printed, or also cancelling ``alpha de``.
+LAW_FORMS: dict[str, Choice] = {
+    "paper": Choice("paper", 0, "eq. (13) as printed (closed loop eq. 14)"),
+    "textbook": Choice("textbook", 1, "also subtracts alpha de: dr = -b1 s(b2 r) - xi sign(r)"),
+}
+#: ``controller.loop``: how the algebraic loop ``u <-> delta^`` is closed.
+LOOPS: dict[str, Choice] = {
+    "solve": Choice("solve", 0, "exact 2x2 solve of (I + M^ B) u = v - M^ a"),
+    "previous": Choice("previous", 1, "delta^ uses the previous sample's u"),
+}
 
 
 def _grid(lo: np.ndarray, hi: np.ndarray, points: tuple[int, ...], margin: float):
@@ -117,7 +200,7 @@ class GRNNObserver:
     hi: np.ndarray
     b3: float
     b4: float
-    robust: RobustAdaptation = field(default_factory=RobustAdaptation)
+    robust: RobustAdaptation | None = None
     centres: np.ndarray = field(init=False)
     origin: np.ndarray = field(init=False)
     scale: np.ndarray = field(init=False)
@@ -180,7 +263,7 @@ class MLPObserver:
     hi: np.ndarray
     b3: float
     b4: float
-    robust: RobustAdaptation = field(default_factory=RobustAdaptation)
+    robust: RobustAdaptation | None = None
     w1: np.ndarray = field(init=False)
     c: np.ndarray = field(init=False)
     wa: np.ndarray = field(init=False)
@@ -223,15 +306,67 @@ class MLPObserver:
         return float(np.linalg.norm(self.wa)), float(np.linalg.norm(self.wb))
 
 
-ObserverFactory = Callable[[ControllerConfig, np.ndarray, np.ndarray], Observer]
+ObserverFactory = Callable[["ControllerConfig", np.ndarray, np.ndarray], Observer]
 
-CONTROLLERS: dict[str, ObserverFactory] = {
-    "smc": lambda cfg, lo, hi: NoObserver(),
-    "grnn": lambda cfg, lo, hi: GRNNObserver(
-        cfg.grnn, lo, hi, cfg.gains.b3, cfg.gains.b4, cfg.robust
-    ),
-    "mlp": lambda cfg, lo, hi: MLPObserver(cfg.mlp, lo, hi, cfg.gains.b3, cfg.gains.b4, cfg.robust),
-}
+
+@dataclass(frozen=True)
+class ControllerKind:
+    """One ``controller.kind``: an observer of the mismatch and where its settings live.
+
+    Attributes
+    ----------
+    name : its ``controller.kind``.
+    factory : ``factory(controller_cfg, lo, hi) -> Observer``; ``lo, hi`` is the range of
+        ``[q1, q2, dq1, dq2]`` over the reference.
+    section : the ``ControllerConfig`` field holding its settings (``grnn``, ``mlp``), or
+        None. A new section is declared with ``config.optional_section`` so that the
+        config hashes of other trials do not change.
+    engine_code : code of its implementation in the compiled loop (``engine.OBS_*``);
+        None runs it on the reference loop only.
+    description : one line.
+    """
+
+    name: str
+    factory: ObserverFactory
+    section: str | None
+    engine_code: int | None
+    description: str = ""
+
+
+#: ``{kind: ControllerKind}``; add one with :func:`register_controller`.
+CONTROLLERS: dict[str, ControllerKind] = {}
+
+
+def register_controller(
+    name: str,
+    factory: ObserverFactory,
+    section: str | None = None,
+    engine_code: int | None = None,
+    description: str = "",
+) -> ControllerKind:
+    """Add a controller kind (see :class:`ControllerKind`); refuses to overwrite one."""
+    if name in CONTROLLERS:
+        raise ValueError(f"controller kind {name!r} is already registered")
+    entry = ControllerKind(name, factory, section, engine_code, description)
+    CONTROLLERS[name] = entry
+    return entry
+
+
+register_controller("smc", lambda cfg, lo, hi: NoObserver(), None, 0, "non-adaptive SMC")
+register_controller(
+    "grnn",
+    lambda cfg, lo, hi: GRNNObserver(cfg.grnn, lo, hi, cfg.gains.b3, cfg.gains.b4, cfg.robust),
+    "grnn",
+    1,
+    "GRNN observer of eq. (19)",
+)
+register_controller(
+    "mlp",
+    lambda cfg, lo, hi: MLPObserver(cfg.mlp, lo, hi, cfg.gains.b3, cfg.gains.b4, cfg.robust),
+    "mlp",
+    2,
+    "one-hidden-layer tanh MLP observer",
+)
 
 
 @dataclass
@@ -268,7 +403,7 @@ class SMC:
         self.adapt_sat = (
             self.sat if self.cfg.adaptation_signal == "saturation" else SATURATIONS["sin_atan"]
         )
-        self.observer = CONTROLLERS[self.cfg.kind](self.cfg, self.lo, self.hi)
+        self.observer = CONTROLLERS[self.cfg.kind].factory(self.cfg, self.lo, self.hi)
         self.alpha = np.asarray(self.cfg.gains.alpha_pair)
         self.xi = np.asarray(self.cfg.gains.xi_pair)
         self.u_prev = np.zeros(2)
@@ -311,7 +446,8 @@ class SMC:
             u = v - m @ (a + b @ self.u_prev)
         dhat = a + b @ u if not fallback and self.cfg.loop == "solve" else a + b @ self.u_prev
         rb = self.cfg.robust
-        if not (rb.kind == "deadzone" and float(np.max(np.abs(r))) < rb.d0):
+        holds = ROBUST_LAWS[rb.kind].holds
+        if holds is None or not holds(rb, r):
             self.observer.update(self.adapt_sat(g.b2 * r), qbar, u, dt)
         self.u_prev = u
         return ControlOutput(u=u, delta_hat=dhat, loop_fallback=fallback)

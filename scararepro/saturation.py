@@ -1,7 +1,14 @@
-"""Saturation functions of the SMC law (eq. 12 and Fig. 2) as a registry of named entries.
+"""Saturation functions of the SMC law (eq. 12 and Fig. 2): a registry of named entries.
 
-Each entry maps ``x -> s(x)`` elementwise, with ``s`` odd, bounded by 1, non-decreasing and
-``s'(0) = 1``. The control law applies it to ``b2 * r``. Add a variant with :func:`register`.
+Each entry maps ``x -> s(x)`` with ``s`` odd, bounded by 1, non-decreasing and
+``s'(0) = 1``; the control law applies it to ``b2 * r``. An entry carries everything its
+consumers need (:class:`Saturation`): the elementwise numpy form (the reference loop
+``sim.py``), the scalar form (``scalar(x: float) -> float``, written with ``math`` only,
+which the compiled loop ``engine.py`` compiles as it is), and a description (the docs).
+Config validation (``saturation.kind``) reads the registry's names.
+
+Adding a variant is one :func:`register` call (here, or in any module imported before the
+run): give ``scalar`` alone and the numpy form is derived from it.
 
 Examples
 --------
@@ -10,32 +17,114 @@ Examples
 0.7071067811865475
 >>> sorted(SATURATIONS)
 ['sat', 'sin_atan', 'tanh']
+>>> SATURATIONS["sat"].scalar(3.0)
+1.0
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import math
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass
 
 import numpy as np
 
 SaturationFn = Callable[[np.ndarray], np.ndarray]
-
-SATURATIONS: dict[str, SaturationFn] = {}
-DESCRIPTIONS: dict[str, str] = {}
+ScalarFn = Callable[[float], float]
 
 
-def register(name: str, fn: SaturationFn, description: str = "") -> SaturationFn:
-    """Add a saturation ``fn`` under ``name``; refuses to overwrite an existing entry."""
+@dataclass(frozen=True)
+class Saturation:
+    """One registered saturation.
+
+    Attributes
+    ----------
+    name : its ``saturation.kind`` in configs.
+    fn : elementwise numpy form, used by the reference loop.
+    scalar : the same function on one float, in the subset of Python that numba compiles
+        (``math`` functions, arithmetic, comparisons); the compiled engine runs it. None
+        if the entry is not meant to be compiled: the engine then falls back to the
+        reference loop (``--engine auto``) or refuses (``--engine numba``).
+    description : one line for the docs and the report.
+    code : position in the registry; the benchmark's C loop names it ``SAT_<NAME>``.
+    """
+
+    name: str
+    fn: SaturationFn
+    scalar: ScalarFn | None
+    description: str
+    code: int
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return self.fn(x)
+
+
+#: ``{name: Saturation}``; an entry is callable like its numpy form.
+SATURATIONS: dict[str, Saturation] = {}
+
+
+class _Descriptions(Mapping[str, str]):
+    """Read-only ``{name: description}`` view of :data:`SATURATIONS` (for older callers;
+    new code reads ``SATURATIONS[name].description``)."""
+
+    def __getitem__(self, name: str) -> str:
+        return getattr(SATURATIONS[name], "description", "")
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(SATURATIONS)
+
+    def __len__(self) -> int:
+        return len(SATURATIONS)
+
+
+DESCRIPTIONS: Mapping[str, str] = _Descriptions()
+
+
+def register(
+    name: str,
+    fn: SaturationFn | None = None,
+    description: str = "",
+    *,
+    scalar: ScalarFn | None = None,
+) -> Saturation:
+    """Add a saturation under ``name``; refuses to overwrite an existing entry.
+
+    Parameters
+    ----------
+    name : the ``saturation.kind`` that selects it.
+    fn : elementwise numpy form; if None, ``numpy.vectorize(scalar)``.
+    description : one line.
+    scalar : float -> float form the compiled engine runs (numba-compilable); see
+        :class:`Saturation`.
+
+    Returns
+    -------
+    Saturation
+        The new entry.
+    """
     if name in SATURATIONS:
         raise ValueError(f"saturation {name!r} is already registered")
-    SATURATIONS[name] = fn
-    DESCRIPTIONS[name] = description
-    return fn
+    if fn is None:
+        if scalar is None:
+            raise ValueError(f"saturation {name!r}: give fn, scalar or both")
+        fn = np.vectorize(scalar, otypes=[float])
+    entry = Saturation(name, fn, scalar, description, len(SATURATIONS))
+    SATURATIONS[name] = entry
+    return entry
 
 
 def sat(x: np.ndarray) -> np.ndarray:
     """Hard saturation ``clip(x, -1, 1)``."""
     return np.clip(x, -1.0, 1.0)
+
+
+def sat_scalar(x: float) -> float:
+    """:func:`sat` of one float (nan stays nan, as ``numpy.clip``)."""
+    if x > 1.0:
+        return 1.0
+    if x < -1.0:
+        return -1.0
+    return x
 
 
 def sin_atan(x: np.ndarray) -> np.ndarray:
@@ -53,6 +142,18 @@ def sin_atan(x: np.ndarray) -> np.ndarray:
     return np.where(np.isinf(x), np.sign(x), y)
 
 
-register("sat", sat, "sat(x) = clip(x, -1, 1)")
-register("tanh", np.tanh, "tanh(x)")
-register("sin_atan", sin_atan, "sin(atan(x)) = x / sqrt(1 + x^2)  (eq. 12)")
+def sin_atan_scalar(x: float) -> float:
+    """:func:`sin_atan` of one float."""
+    if math.isinf(x):
+        return 1.0 if x > 0.0 else -1.0
+    return x / math.hypot(1.0, x)
+
+
+def tanh_scalar(x: float) -> float:
+    """``tanh`` of one float."""
+    return math.tanh(x)
+
+
+register("sat", sat, "sat(x) = clip(x, -1, 1)", scalar=sat_scalar)
+register("tanh", np.tanh, "tanh(x)", scalar=tanh_scalar)
+register("sin_atan", sin_atan, "sin(atan(x)) = x / sqrt(1 + x^2)  (eq. 12)", scalar=sin_atan_scalar)

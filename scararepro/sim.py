@@ -11,88 +11,33 @@ At each sample ``t_k = k Ts`` (``k = 0 .. K``, ``K = round(T / Ts)``):
 The last sample ``k = K`` is measured and recorded but its ``u`` is not applied. A trial
 that produces a non-finite state or ``|dq_i| > dq_max`` stops and is returned as
 diverged, with the time and the reason. Nothing is written to disk here.
+
+The scenario (true plant, sample grid, reference, fault mask, result layout) comes from
+:mod:`scararepro.scenario`, shared with the compiled loop :mod:`scararepro.engine`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
-
 import numpy as np
-import pandas as pd
 
 from scararepro.config import TrialConfig
 from scararepro.controllers import SMC
-from scararepro.model import (
-    ArmParams,
-    forward_dynamics,
-    forward_kinematics,
-    nominal_params,
-    with_payload,
+from scararepro.model import ArmParams, forward_dynamics
+from scararepro.scenario import (
+    SERIES_COLUMNS,
+    SimResult,
+    fault_mask,
+    n_samples,
+    plant_params,
+    reference_arrays,
 )
-from scararepro.trajectories import reference, reference_range
 
-#: Columns of :meth:`SimResult.to_pandas`, the stored series layout (schema 1).
-SERIES_COLUMNS = (
-    "t", "q1", "q2", "dq1", "dq2", "q1_ref", "q2_ref", "dq1_ref", "dq2_ref",
-    "e1", "e2", "r1", "r2", "u1", "u2", "delta_hat1", "delta_hat2",
-    "w_norm_a", "w_norm_b", "x", "y", "x_ref", "y_ref",
-)  # fmt: skip
-
-
-@dataclass
-class SimResult:
-    """Time series of one trial (rows = samples) plus its status.
-
-    ``q``/``dq`` are the true plant states; ``e`` and ``r`` are what the controller saw.
-    """
-
-    t: np.ndarray
-    q: np.ndarray
-    dq: np.ndarray
-    q_ref: np.ndarray
-    dq_ref: np.ndarray
-    e: np.ndarray
-    r: np.ndarray
-    u: np.ndarray
-    delta_hat: np.ndarray
-    w_norms: np.ndarray
-    links: tuple[float, float]
-    status: str = "ok"
-    diverged_at: float | None = None
-    reason: str | None = None
-    loop_fallbacks: int = 0
-    extra: dict = field(default_factory=dict)
-
-    def to_pandas(self) -> pd.DataFrame:
-        """The series as a DataFrame with :data:`SERIES_COLUMNS`."""
-        xy = forward_kinematics(self.q, self.links)
-        xy_ref = forward_kinematics(self.q_ref, self.links)
-        cols = [
-            self.t[:, None], self.q, self.dq, self.q_ref, self.dq_ref, self.e, self.r,
-            self.u, self.delta_hat, self.w_norms, xy, xy_ref,
-        ]  # fmt: skip
-        return pd.DataFrame(np.hstack(cols), columns=list(SERIES_COLUMNS))
-
-
-def plant_params(cfg: TrialConfig, mass: float) -> ArmParams:
-    """True-plant parameters for a tip payload ``mass`` [kg]."""
-    pc = cfg.plant
-    consistent = pc.coriolis == "consistent"
-    base = nominal_params("consistent" if consistent else "printed")
-    s = pc.inertia_scale
-    base = replace(base, a=base.a * s, b=base.b * s, d=base.d * s)
-    if consistent:
-        base = replace(base, c11=-base.b, c12=-base.b, c21=base.b)
-    f = pc.friction
-    base = replace(
-        base,
-        v1=base.v1 * f.viscous_scale,
-        v2=base.v2 * f.viscous_scale,
-        fc1=base.fc1 * f.coulomb_scale,
-        fc2=base.fc2 * f.coulomb_scale,
-        coulomb_width=f.coulomb_width,
-    )
-    return with_payload(base, mass, pc.link_lengths, consistent=consistent)
+#: Re-exported for modules written before :mod:`scararepro.scenario` held them
+#: (mismatch.py, logs.py and some tests import them from here).
+__all__ = [
+    "SERIES_COLUMNS", "SimResult", "fault_mask", "n_samples", "plant_params", "rk4_step",
+    "simulate",
+]  # fmt: skip
 
 
 def rk4_step(
@@ -111,11 +56,6 @@ def rk4_step(
     return q_new, dq_new
 
 
-def n_samples(cfg: TrialConfig) -> int:
-    """Number of applied control samples ``K = round(T / Ts)``."""
-    return int(round(cfg.timing.T / cfg.timing.Ts))
-
-
 def _measure(
     q: np.ndarray, dq: np.ndarray, cfg: TrialConfig, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -132,27 +72,6 @@ def _measure(
     return qm, dqm
 
 
-def fault_mask(cfg: TrialConfig, n: int) -> np.ndarray:
-    """Boolean (n,) array: True where sample k is hit by a communication fault.
-
-    A fault starts with probability ``faults.rate`` at a sample with no active fault and
-    covers ``hold_samples`` samples. Sample 0 is never faulty (nothing to hold yet).
-    """
-    f = cfg.faults
-    mask = np.zeros(n, dtype=bool)
-    if f.rate <= 0.0:
-        return mask
-    draws = np.random.default_rng(f.seed).random(n)
-    k = 1
-    while k < n:
-        if draws[k] < f.rate:
-            mask[k : k + f.hold_samples] = True
-            k += f.hold_samples
-        else:
-            k += 1
-    return mask
-
-
 def simulate(cfg: TrialConfig, progress=None) -> SimResult:
     """Run one simulated trial of ``cfg`` and return its :class:`SimResult`.
 
@@ -160,9 +79,7 @@ def simulate(cfg: TrialConfig, progress=None) -> SimResult:
     """
     ts, sub = cfg.timing.Ts, cfg.timing.substeps
     k_total = n_samples(cfg)
-    t = np.arange(k_total + 1) * ts
-    q_ref, dq_ref, ddq_ref = reference(cfg.trajectory, t)
-    lo, hi = reference_range(cfg.trajectory, cfg.timing.T)
+    t, q_ref, dq_ref, ddq_ref, lo, hi = reference_arrays(cfg)
     ctrl = SMC(cfg.controller, cfg.saturation.kind, lo, hi)
     alpha = ctrl.alpha
     rng = np.random.default_rng(cfg.timing.seed)

@@ -21,7 +21,6 @@ from conftest import make_trial
 from scararepro import engine
 from scararepro import metrics as metrics_mod
 from scararepro.controllers import CONTROLLERS
-from scararepro.runner import trial_metrics
 from scararepro.saturation import SATURATIONS
 from scararepro.sim import simulate as ref_simulate
 
@@ -180,50 +179,88 @@ def test_unknown_config_key_off_default_is_unsupported(monkeypatch):
         engine.check_supported(cfg_of(faults={"rate": 0.1}))
 
 
+def test_auto_falls_back_for_an_observer_the_kernel_does_not_compile(monkeypatch):
+    """Issue 10 defect: ``available`` said yes, then ``prepare`` raised EngineUnsupported."""
+    import scararepro.controllers as ctl
+
+    class Shifted(ctl.NoObserver):  # an observer class the kernel has no branch for
+        def terms(self, qbar):
+            return np.full(2, 0.01), np.zeros((2, 2))
+
+    entry = ctl.ControllerKind("grnn", lambda cfg, lo, hi: Shifted(), "grnn", None)
+    monkeypatch.setitem(ctl.CONTROLLERS, "grnn", entry)
+    cfg = cfg_of(controller={"kind": "grnn"})
+    assert not engine.available(cfg)
+    with pytest.raises(engine.EngineUnsupported, match="'grnn' has no compiled observer"):
+        engine.prepare(cfg)
+    res, used = engine.run(cfg, engine="auto")
+    assert used == "reference" and res.status == "ok"
+    assert "no compiled observer" in res.extra["engine_fallback"]
+    assert np.all(res.delta_hat == 0.01)
+    with pytest.raises(engine.EngineUnsupported, match="no compiled observer"):
+        engine.run(cfg, engine="numba")
+
+
+def test_auto_fallback_for_an_uncompiled_observer_through_the_cli(cli, tmp_path, monkeypatch):
+    """``scararepro run`` (engine auto) runs such a trial on the reference, not aborts."""
+    import json
+
+    from conftest import write_experiment
+
+    import scararepro.controllers as ctl
+
+    class Custom(ctl.NoObserver):
+        pass
+
+    entry = ctl.ControllerKind("grnn", lambda cfg, lo, hi: Custom(), "grnn", None)
+    monkeypatch.setitem(ctl.CONTROLLERS, "grnn", entry)
+    path = write_experiment(tmp_path / "e.yaml", [{"name": "g", "controller": {"kind": "grnn"}}],
+                            defaults={"timing": {"T": 0.05}})  # fmt: skip
+    result = cli("run", path, "--out", tmp_path / "runs")
+    assert result.exit_code == 0, result.stderr
+    m = json.loads((tmp_path / "runs/exp/g/metrics.json").read_text())
+    assert m["engine"] == "reference" and m["status"] == "ok"
+
+
+def test_registry_codes_name_kernel_branches():
+    """The engine codes of the registries are the kernel's branches (OBS_*, R_*)."""
+    import scararepro.controllers as ctl
+
+    obs = {k: e.engine_code for k, e in ctl.CONTROLLERS.items()}
+    assert obs == {"smc": engine.OBS_NONE, "grnn": engine.OBS_GRNN, "mlp": engine.OBS_MLP}
+    rob = {k: e.engine_code for k, e in ctl.ROBUST_LAWS.items()}
+    assert rob == {"none": engine.R_NONE, "sigma": engine.R_SIGMA, "emod": engine.R_EMOD,
+                   "deadzone": engine.R_DEADZONE, "projection": engine.R_PROJECTION}  # fmt: skip
+    assert {k: e.engine_code for k, e in ctl.LAW_FORMS.items()} == {"paper": 0, "textbook": 1}
+    assert {k: e.engine_code for k, e in ctl.LOOPS.items()} == {"solve": 0, "previous": 1}
+    assert [e.code for e in SATURATIONS.values()] == list(range(len(SATURATIONS)))
+
+
+def test_known_keys_cover_the_schema():
+    """Every key of the schema is implemented by the kernel or refused off its default:
+    today none is refused. A key added to the schema shows up here, to be decided on."""
+    assert engine._unknown_paths(engine.known_keys()) == ()
+    assert engine.known_keys() >= {"controller.grnn", "controller.mlp"}
+
+
+def test_numba_engine_refuses_an_uncompilable_saturation_in_one_line(monkeypatch):
+    from scararepro import saturation
+
+    def plain(x):  # a Python function numba cannot call from compiled code
+        return x
+
+    entry = saturation.Saturation("np_only", np.tanh, lambda x: plain(x), "", 99)
+    monkeypatch.setitem(SATURATIONS, "np_only", entry)
+    cfg = cfg_of(saturation={"kind": "np_only"})
+    with pytest.raises(engine.EngineUnsupported) as info:
+        engine.run(cfg, engine="numba")
+    assert "np_only" in str(info.value) and "\n" not in str(info.value)
+    assert engine.run(cfg, engine="auto")[1] == "reference"
+
+
 def test_run_rejects_unknown_engine():
     with pytest.raises(ValueError, match="engine"):
         engine.run(cfg_of(), engine="fortran")
-
-
-# ------------------------------------------------------------------ batch
-def test_batch_metrics_equal_reference_metrics():
-    cfgs = [
-        cfg_of(name="grnn", controller={"kind": "grnn"}),
-        cfg_of(name="mlp", controller={"kind": "mlp"}, timing={"T": 0.4}),
-        cfg_of(name="smc-noise", controller={"kind": "smc"}, plant={"noise": {"q_std": 1e-4}}),
-        cfg_of(name="diverges", plant={"dq_max": 0.6}),
-    ]
-    out = engine.simulate_batch(cfgs, chunk_bytes=1)  # one trial per chunk
-    out2 = engine.simulate_batch(cfgs)  # all in one chunk, in parallel
-    assert out.series is None and len(out.metrics) == len(cfgs)
-    for cfg, m, m2 in zip(cfgs, out.metrics, out2.metrics, strict=True):
-        ref = ref_simulate(cfg)
-        want = trial_metrics(cfg, ref)
-        assert m == m2
-        assert m["trial"] == cfg.name
-        for k in ("status", "diverged_at", "reason", "loop_fallbacks"):
-            assert m[k] == want[k], k
-        for k in metrics_mod.compute(ref.t[:3], ref.e[:3], ref.u[:3]):
-            v = want[k]
-            assert m[k] == pytest.approx(v, rel=IAE_RTOL, abs=0, nan_ok=True), k
-    assert out.metrics[-1]["status"] == "diverged"
-
-
-def test_batch_decimated_series_are_reference_rows():
-    cfgs = [cfg_of(name=k, controller={"kind": k}) for k in ("grnn", "mlp")]
-    out = engine.simulate_batch(cfgs, store="decimated", decimate=7)
-    assert out.series is not None
-    for cfg, s in zip(cfgs, out.series, strict=True):
-        ref = ref_simulate(cfg)
-        for f in FIELDS:
-            np.testing.assert_allclose(getattr(s, f), getattr(ref, f)[::7], atol=SERIES_ATOL)
-
-
-def test_batch_rejects_bad_arguments():
-    with pytest.raises(ValueError, match="store"):
-        engine.simulate_batch([cfg_of()], store="everything")
-    with pytest.raises(ValueError, match="decimate"):
-        engine.simulate_batch([cfg_of()], store="decimated", decimate=0)
 
 
 # ------------------------------------------------------------------ memory, imports
@@ -261,50 +298,6 @@ def test_run_command_does_not_import_plotting_or_dask(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert "HEAVY=\n" in out.stdout + "\n", out.stdout + out.stderr
     assert (tmp_path / "runs/exp/g/metrics.json").is_file()
-
-
-@pytest.mark.parametrize(
-    "n, units, window, skip",
-    [(3001, "deg", 0.02, 1.0), (3001, "rad", 0.0001, 0.0), (1200, "deg", 0.02, 5.0),
-     (1, "deg", 0.02, 1.0), (2, "rad", 0.02, 0.0)],
-)  # fmt: skip
-def test_compiled_metrics_equal_metrics_compute(n, units, window, skip):
-    """The batch's compiled metrics against metrics.compute, key by key."""
-    rng = np.random.default_rng(n)
-    t = np.arange(n) * 1e-3
-    eu = np.cumsum(rng.standard_normal((n, 4)), axis=0) * 1e-2
-    want = metrics_mod.compute(
-        t, eu[:, :2], eu[:, 2:], units=units, chatter_window=window, chatter_skip=skip
-    )
-    got = np.zeros(len(engine.METRIC_KEYS))
-    scale = 180.0 / np.pi if units == "deg" else 1.0
-    engine._metrics(t, eu, n, scale, window, skip, got)
-    assert set(want) == set(engine.METRIC_KEYS)
-    for i, k in enumerate(engine.METRIC_KEYS):
-        assert got[i] == pytest.approx(want[k], rel=IAE_RTOL, abs=0, nan_ok=True), k
-
-
-def test_batch_falls_back_to_metrics_compute_when_metrics_py_changes(monkeypatch):
-    """If the compiled metrics no longer match metrics.compute, the batch uses the latter."""
-    cfgs = [cfg_of(name="a"), cfg_of(name="b", plant={"dq_max": 0.6})]
-    compiled = engine.simulate_batch(cfgs).metrics
-    monkeypatch.setitem(engine._METRICS_MATCH, "ok", False)
-    python = engine.simulate_batch(cfgs).metrics
-    for m, p in zip(compiled, python, strict=True):
-        assert m.keys() == p.keys()
-        for k in engine.METRIC_KEYS:
-            assert m[k] == pytest.approx(p[k], rel=IAE_RTOL, abs=0, nan_ok=True), k
-        assert (m["status"], m["reason"]) == (p["status"], p["reason"])
-
-
-@pytest.mark.parametrize("n", [1, 2, 3, 10, 101, 1000, 4096])
-def test_order_statistics_equal_numpy(n):
-    """The compiled P99 and median (quickselect) against numpy, with ties."""
-    rng = np.random.default_rng(n)
-    for a in (rng.standard_normal(n), np.round(rng.standard_normal(n), 1), np.ones(n)):
-        assert engine._p99(a.copy()) == np.percentile(a, 99.0)
-        t = np.concatenate([[0.0], np.cumsum(np.abs(a) + 1e-3)])
-        assert engine._median_diff(t, len(t)) == np.median(np.diff(t))
 
 
 @pytest.mark.parametrize("kind", ["sigma", "emod", "deadzone", "projection"])

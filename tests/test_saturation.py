@@ -76,14 +76,36 @@ def test_sin_atan_closed_forms(x):
 def test_register_refuses_duplicates_and_adds_new_entries():
     with pytest.raises(ValueError, match="already registered"):
         register("tanh", np.tanh)
-    assert SATURATIONS["tanh"] is np.tanh
+    assert SATURATIONS["tanh"].fn is np.tanh
     try:
-        register("_test_sat", saturation.sat, "test entry")
-        assert SATURATIONS["_test_sat"] is saturation.sat
+        entry = register("_test_sat", saturation.sat, "test entry")
+        assert SATURATIONS["_test_sat"] is entry and entry.fn is saturation.sat
+        assert entry.scalar is None and entry.code == len(SATURATIONS) - 1
         assert saturation.DESCRIPTIONS["_test_sat"] == "test entry"
     finally:
         SATURATIONS.pop("_test_sat", None)
-        saturation.DESCRIPTIONS.pop("_test_sat", None)
+
+
+def test_register_derives_the_numpy_form_from_the_scalar_one():
+    try:
+        entry = register("_test_soft", scalar=lambda x: x / (1.0 + abs(x)))
+        np.testing.assert_array_equal(entry(np.array([-1.0, 0.0, 3.0])), [-0.5, 0.0, 0.75])
+    finally:
+        SATURATIONS.pop("_test_soft", None)
+    with pytest.raises(ValueError, match="fn, scalar"):
+        register("_test_none")
+
+
+@pytest.mark.parametrize("name", NAMES)
+@settings(max_examples=200, deadline=None)
+@given(x=st.floats(allow_nan=False, width=64))
+def test_scalar_form_equals_numpy_form(name, x):
+    """The compiled engine runs ``scalar``, the reference ``fn``: the same to 2 ulp (numpy's
+    SIMD ``tanh`` and libm's differ by one in the last place for some x)."""
+    entry = SATURATIONS[name]
+    assert entry.scalar is not None
+    want = float(entry(np.array(x)))
+    assert abs(entry.scalar(x) - want) <= 2 * np.spacing(abs(want))
 
 
 @given(st.floats(min_value=0.0, max_value=1e6, allow_nan=False))
