@@ -5,7 +5,7 @@
  * or faults. Inputs come from a binary file written by benchmarks/run.py (the kernel's
  * own arrays), so both loops start from identical numbers.
  *
- * Build: gcc -O2 -o grnn_smc grnn_smc.c -lm     Run: grnn_smc INPUT REPEATS
+ * Build: gcc -O2 -I build -o build/grnn_smc grnn_smc.c -lm   Run: grnn_smc INPUT REPEATS
  * Prints: "<best-of-repeats seconds per run> <median seconds> <IAE [deg s]>".
  */
 #include <math.h>
@@ -15,18 +15,20 @@
 #include <string.h>
 #include <time.h>
 
-/* slots of engine.py's fp / ip arrays (kept in sync by run.py, which writes NF/NI) */
-enum { F_TS = 0, F_H = 1, F_ALPHA = 2, F_XI = 4, F_B1 = 6, F_B2 = 7, F_B3 = 8, F_B4 = 9,
-       F_TCHANGE = 10, F_DQMAX = 12, F_SPREAD = 17, F_Q0 = 19, F_DQ0 = 21, F_INOFF = 23,
-       F_INSCALE = 27, F_CHIOFF = 31, F_CHISCALE = 33, F_DETMIN = 35 };
-enum { I_K = 0, I_SUB = 1, I_OBS = 2, I_SAT = 3, I_ASAT = 4, I_LAW = 5, I_LOOP = 6,
-       I_DIAG = 7 };
+/* Slots of engine.py's fp / ip arrays (F_*, I_*) and the registries' codes (SAT_<NAME>,
+ * OBS_<KIND>, LAW_<FORM>, LOOP_<MODE>) as C enums, generated from the Python registries by
+ * benchmarks/run.py (codes_header) into build/codes.h each time it builds this file. */
+#include "codes.h"
 
 static double satf(int code, double x) {
-    if (code == 0) return x > 1.0 ? 1.0 : (x < -1.0 ? -1.0 : x);
-    if (code == 1) return tanh(x);
-    if (isinf(x)) return x > 0 ? 1.0 : -1.0;
-    return x / hypot(1.0, x);
+    switch (code) {
+    case SAT_SAT: return x > 1.0 ? 1.0 : (x < -1.0 ? -1.0 : x);
+    case SAT_TANH: return tanh(x);
+    case SAT_SIN_ATAN:
+        if (isinf(x)) return x > 0 ? 1.0 : -1.0;
+        return x / hypot(1.0, x);
+    default: fprintf(stderr, "saturation code %d has no C form\n", code); exit(3);
+    }
 }
 static double sgn(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : x); }
 
@@ -92,7 +94,8 @@ static int64_t run(const Input *in, double *ser) {
     const double *fp = in->fp; const int64_t *ip = in->ip;
     int64_t K = ip[I_K], sub = ip[I_SUB], N = in->N, Nc = in->Nc;
     int kind = (int)ip[I_OBS], satc = (int)ip[I_SAT], asatc = (int)ip[I_ASAT];
-    int textbook = ip[I_LAW] == 1, solve = ip[I_LOOP] == 0, diag = ip[I_DIAG] == 1;
+    int textbook = ip[I_LAW] == LAW_TEXTBOOK, solve = ip[I_LOOP] == LOOP_SOLVE;
+    int diag = ip[I_DIAG] == 1;
     double h = fp[F_H], hq = 0.5 * h, h6 = h / 6.0, ts = fp[F_TS];
     double al0 = fp[F_ALPHA], al1 = fp[F_ALPHA + 1], xi0 = fp[F_XI], xi1 = fp[F_XI + 1];
     double b1 = fp[F_B1], b2 = fp[F_B2], g3 = ts * fp[F_B3], g4 = ts * fp[F_B4];
@@ -101,7 +104,7 @@ static int64_t run(const Input *in, double *ser) {
     double *wb = calloc((size_t)(4 * Nc + 1), sizeof(double));
     double *psi = malloc((size_t)(N + 1) * sizeof(double));
     double *chi = malloc((size_t)(Nc + 1) * sizeof(double));
-    if (kind != 1) { N = 0; Nc = 0; }
+    if (kind != OBS_GRNN) { N = 0; Nc = 0; }
     double q0 = fp[F_Q0], q1 = fp[F_Q0 + 1], dq0 = fp[F_DQ0], dq1 = fp[F_DQ0 + 1];
     double up0 = 0.0, up1 = 0.0, x[4], xc[2];
     int64_t last = K + 1;
@@ -117,7 +120,7 @@ static int64_t run(const Input *in, double *ser) {
         bias(q1, dq0, dq1, model, &n0, &n1);
         double v0 = n0 + (m00 * acc0 + m01 * acc1), v1 = n1 + (m01 * acc0 + m11 * acc1);
         double a0 = 0, a1 = 0, b00 = 0, b01 = 0, b10 = 0, b11 = 0;
-        if (kind == 1) {
+        if (kind == OBS_GRNN) {
             x[0] = (q0 - fp[F_INOFF]) / fp[F_INSCALE];
             x[1] = (q1 - fp[F_INOFF + 1]) / fp[F_INSCALE + 1];
             x[2] = (dq0 - fp[F_INOFF + 2]) / fp[F_INSCALE + 2];
