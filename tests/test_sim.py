@@ -11,7 +11,8 @@ from scipy.linalg import expm
 
 from scararepro import runner
 from scararepro.model import mass_matrix
-from scararepro.sim import plant_params, simulate
+from scararepro.scenario import plant_params
+from scararepro.sim import simulate
 from scararepro.storage import read_series
 from scararepro.trajectories import reference
 
