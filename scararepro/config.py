@@ -229,8 +229,9 @@ class MLPConfig(_Model):
 def _registered(registry: str, what: str, v: str) -> str:
     """``v`` if it names an entry of ``scararepro.controllers.<registry>``, else ValueError.
 
-    The registries live with their implementations; they are read when a config is
-    validated, never at import (the core imports this module, not the reverse).
+    The registries live with their implementations and are read (a lazy import) when a
+    config is validated, never when this module is imported; controllers.py imports this
+    module only for type checking, so there is no import cycle.
     """
     from scararepro import controllers
 
