@@ -312,21 +312,22 @@ def main() -> int:
     def kernel():
         engine._run(*args)
 
-    # kernel and C alternate, repeat by repeat, so that background load hits both alike
     have_c = shutil.which("gcc") is not None
     if have_c:
         exe = build_c()
         inp = BUILD / "input_50s.bin"
         write_c_input(inp, pr)
-    t_kernel, t_c = [], []
+    # kernel, simulate() and C alternate, repeat by repeat, so that load hits them alike
+    t_kernel, t_sim, t_c = [], [], []
     for _ in range(REPEATS_FAST):
         t_kernel.append(median_time(kernel, 1))
+        t_sim.append(median_time(lambda: engine.simulate(cfg), 1))
         if have_c:
             tc1, iae_c = run_c(exe, inp, 1)
             t_c.append(tc1)
     tk = statistics.median(t_kernel)
     rows.append(("numba engine, single (kernel)", tk / k_total))
-    ts_ = median_time(lambda: engine.simulate(cfg), 5)
+    ts_ = statistics.median(t_sim)
     t_prep = median_time(lambda: engine.prepare(cfg), 20)
     from scararepro import scenario
 
