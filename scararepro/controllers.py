@@ -369,6 +369,36 @@ register_controller(
 )
 
 
+def sliding_variable(e: np.ndarray, de: np.ndarray, alpha) -> np.ndarray:
+    """``r = de + alpha e`` (eq. 6), per joint.
+
+    >>> sliding_variable(np.array([1.0, -1.0]), np.array([0.5, 0.5]), (2.0, 3.0))
+    array([ 2.5, -2.5])
+    """
+    return de + np.asarray(alpha) * e
+
+
+def loop_singular(m: np.ndarray, b: np.ndarray) -> bool:
+    """True when ``I + M^ B`` is too close to singular to solve the algebraic loop.
+
+    ``|det(I + M^ B)| < LOOP_DET_MIN``: the controller then takes ``delta^`` from the
+    previous sample's ``u`` instead (counted as a loop fallback).
+    """
+    k = np.eye(2) + m @ b
+    return bool(abs(k[0, 0] * k[1, 1] - k[0, 1] * k[1, 0]) < LOOP_DET_MIN)
+
+
+def solve_loop(m: np.ndarray, b: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+    """``u`` with ``(I + M^ B) u = rhs`` (Cramer's rule), or None if :func:`loop_singular`."""
+    if loop_singular(m, b):
+        return None
+    k = np.eye(2) + m @ b
+    det = k[0, 0] * k[1, 1] - k[0, 1] * k[1, 0]
+    return np.array(
+        [(k[1, 1] * rhs[0] - k[0, 1] * rhs[1]) / det, (-k[1, 0] * rhs[0] + k[0, 0] * rhs[1]) / det]
+    )
+
+
 @dataclass
 class ControlOutput:
     u: np.ndarray
@@ -419,7 +449,7 @@ class SMC:
     ) -> ControlOutput:
         """Compute ``u`` from the measured state and errors, then adapt the observer."""
         g = self.cfg.gains
-        r = de + self.alpha * e
+        r = sliding_variable(e, de, self.alpha)
         acc = ddq_ref - g.b1 * self.sat(g.b2 * r) - self.xi * np.sign(r)
         if self.cfg.law_form == "textbook":
             acc = acc - self.alpha * de
@@ -427,24 +457,13 @@ class SMC:
         v = bias(q, dq, self.model) + m @ acc
         qbar = np.concatenate([q, dq])
         a, b = self.observer.terms(qbar)
-        fallback = False
-        if self.cfg.loop == "solve":
-            k = np.eye(2) + m @ b
-            det = k[0, 0] * k[1, 1] - k[0, 1] * k[1, 0]
-            if abs(det) >= LOOP_DET_MIN:
-                rhs = v - m @ a
-                u = np.array(
-                    [
-                        (k[1, 1] * rhs[0] - k[0, 1] * rhs[1]) / det,
-                        (-k[1, 0] * rhs[0] + k[0, 0] * rhs[1]) / det,
-                    ]
-                )
-            else:
-                fallback = True
-                u = v - m @ (a + b @ self.u_prev)
-        else:
-            u = v - m @ (a + b @ self.u_prev)
-        dhat = a + b @ u if not fallback and self.cfg.loop == "solve" else a + b @ self.u_prev
+        solved = solve_loop(m, b, v - m @ a) if self.cfg.loop == "solve" else None
+        fallback = self.cfg.loop == "solve" and solved is None
+        if solved is not None:
+            u, dhat = solved, a + b @ solved
+        else:  # loop: previous, or the solve's fallback: delta^ from the previous sample's u
+            dhat = a + b @ self.u_prev
+            u = v - m @ dhat
         rb = self.cfg.robust
         holds = ROBUST_LAWS[rb.kind].holds
         if holds is None or not holds(rb, r):

@@ -32,6 +32,7 @@ import pandas as pd
 
 from scararepro import metrics as metrics_mod
 from scararepro.config import MAX_SAMPLES, LogTrialConfig, MetricsConfig
+from scararepro.controllers import sliding_variable
 
 #: Columns every log must have: time, joint angles, references, commands.
 REQUIRED = ("t", "q1", "q2", "q1_ref", "q2_ref", "u1", "u2")
@@ -135,12 +136,12 @@ def derivative(x: np.ndarray, dt: float) -> np.ndarray:
     return np.gradient(np.asarray(x, dtype=float), dt, axis=0, edge_order=2)
 
 
-def sliding_variable(
+def tracking_errors(
     q: np.ndarray, dq: np.ndarray, q_ref: np.ndarray, dq_ref: np.ndarray, alpha
 ) -> tuple[np.ndarray, np.ndarray]:
     """``e = q - q_ref`` (eq. 5) and ``r = de + alpha e`` (eq. 6) with ``de = dq - dq_ref``."""
     e = q - q_ref
-    return e, (dq - dq_ref) + np.asarray(alpha) * e
+    return e, sliding_variable(e, dq - dq_ref, alpha)
 
 
 def check_sampling(t: np.ndarray) -> tuple[int, float] | None:
@@ -661,7 +662,7 @@ def to_series(data: LogData, alpha, links: tuple[float, float]) -> pd.DataFrame:
     from scararepro.model import forward_kinematics
     from scararepro.sim import SERIES_COLUMNS
 
-    e, r = sliding_variable(data.q, data.dq, data.q_ref, data.dq_ref, alpha)
+    e, r = tracking_errors(data.q, data.dq, data.q_ref, data.dq_ref, alpha)
     n = len(data.t)
     dh = data.delta_hat if data.delta_hat is not None else np.full((n, 2), np.nan)
     cols = [

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from scararepro.config import AnyTrialConfig, Experiment
-from scararepro.controllers import LOOP_DET_MIN, SMC
+from scararepro.controllers import SMC, loop_singular, sliding_variable
 from scararepro.logs import LogData
 from scararepro.model import mass_matrix
 
@@ -81,16 +81,13 @@ def replay(cfg: AnyTrialConfig, data: LogData) -> Replay:
         qbar = np.concatenate([q, dq])
         a, b = obs.terms(qbar)
         use_u = u
-        if solve:
-            m = np.eye(2) + mass_matrix(q, ctrl.model) @ b
-            if abs(m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]) < LOOP_DET_MIN:
-                use_u = u_prev
-                fallbacks += 1
-        else:
+        if not solve:
             use_u = u_prev
+        elif loop_singular(mass_matrix(q, ctrl.model), b):
+            use_u = u_prev
+            fallbacks += 1
         dh[k] = a + b @ use_u
-        e = q - data.q_ref[k]
-        r = (dq - data.dq_ref[k]) + ctrl.alpha * e
+        r = sliding_variable(q - data.q_ref[k], dq - data.dq_ref[k], ctrl.alpha)
         obs.update(ctrl.adapt_sat(g.b2 * r), qbar, u, dt)
         wn[k] = obs.weight_norms()
         u_prev = u

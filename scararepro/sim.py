@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from scararepro.config import TrialConfig
-from scararepro.controllers import SMC
+from scararepro.controllers import SMC, sliding_variable
 from scararepro.model import ArmParams, forward_dynamics
 from scararepro.scenario import (
     SERIES_COLUMNS,
@@ -115,7 +115,7 @@ def simulate(cfg: TrialConfig, progress=None) -> SimResult:
         u_sent = u
         fallbacks += int(co.loop_fallback)
         out["q"][k], out["dq"][k], out["e"][k] = q, dq, e
-        out["r"][k], out["u"][k], out["dh"][k] = de + alpha * e, u, co.delta_hat
+        out["r"][k], out["u"][k], out["dh"][k] = sliding_variable(e, de, alpha), u, co.delta_hat
         out["w"][k] = ctrl.observer.weight_norms()
         if not np.all(np.isfinite(u)):
             status, when, reason, last = "diverged", float(t[k]), "non-finite control u", k + 1
