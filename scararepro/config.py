@@ -430,6 +430,8 @@ class Experiment(BaseModel):
     source_path: str
     trials: tuple[AnyTrialConfig, ...]
     raw: dict[str, Any]
+    #: The ``--set KEY=VALUE`` overrides applied to every trial (recorded in the manifest).
+    overrides: tuple[str, ...] = ()
 
 
 # --------------------------------------------------------------------------- YAML loading
@@ -742,4 +744,5 @@ def load_experiment(path: Path, overrides: list[str] | None = None) -> Experimen
         source_path=file,
         trials=tuple(trials),
         raw=data,
+        overrides=tuple(overrides or ()),
     )

@@ -1,13 +1,16 @@
 """Expand an experiment into trials, run them, and store results with their provenance.
 
 This is the I/O layer above the pure core. It writes the layout of
-:mod:`scararepro.storage`; a trial whose stored ``config_hash`` matches is skipped, so an
-interrupted run resumes where it stopped.
+:mod:`scararepro.storage`, holding the folder's lock. A stored trial that is whole and has
+the config hash asked for is skipped, so an interrupted run resumes where it stopped; a
+damaged one is rerun (with a note); one of another config is never replaced silently:
+:func:`check_stored` raises :class:`scararepro.storage.StoredConfigDiffers` first.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import platform
 import re
 import subprocess
@@ -23,13 +26,16 @@ from scararepro import metrics as metrics_mod
 from scararepro.config import Experiment, TrialConfig
 from scararepro.storage import (
     MANIFEST,
-    METRICS,
+    NO_SERIES_HASH,
     RESULTS_SCHEMA,
-    SERIES,
     ResultsError,
+    StoredConfigDiffers,
+    clean_stale,
+    inspect_trial,
     read_json,
+    results_lock,
     write_json,
-    write_parquet,
+    write_trial,
 )
 
 _PACKAGES = ("numpy", "scipy", "pandas", "pyarrow", "pydantic", "pyyaml", "numba")
@@ -79,11 +85,17 @@ def git_commit(where: Path | None = None) -> str | None:
 
 @dataclass
 class TrialOutcome:
+    """One trial of a run: its metrics, whether it was stored already, and a note.
+
+    ``note`` says why a stored trial was not reused (damaged, mixed, older format).
+    """
+
     name: str
     dirname: str
     metrics: dict
     skipped: bool
     seconds: dict = field(default_factory=dict)
+    note: str | None = None
 
 
 def trial_identity(cfg: TrialConfig) -> dict:
@@ -134,15 +146,6 @@ def weight_metrics(w_norms) -> dict[str, float]:
     }
 
 
-def _stored_hash(trial_dir: Path) -> str | None:
-    try:
-        if not (trial_dir / SERIES).is_file():
-            return None
-        return read_json(trial_dir / METRICS).get("config_hash")
-    except ResultsError:
-        return None
-
-
 def run_log_trial(cfg, trial_dir: Path, data=None) -> TrialOutcome:
     """Ingest one logged trial (``source: log``) into the same layout as a simulated one.
 
@@ -157,8 +160,7 @@ def run_log_trial(cfg, trial_dir: Path, data=None) -> TrialOutcome:
     series = logs.to_series(data, cfg.controller.gains.alpha_pair, cfg.plant.link_lengths)
     m = logs.log_metrics(cfg, data)
     t1 = time.perf_counter()
-    write_parquet(trial_dir / SERIES, series)
-    write_json(trial_dir / METRICS, m)
+    m = write_trial(trial_dir, series, m)
     t2 = time.perf_counter()
     return TrialOutcome(cfg.name, trial_dir.name, m, False, {"simulate": t1 - t0, "write": t2 - t1})
 
@@ -166,7 +168,7 @@ def run_log_trial(cfg, trial_dir: Path, data=None) -> TrialOutcome:
 def run_trial(
     cfg: TrialConfig, trial_dir: Path, progress=None, engine: str = "auto"
 ) -> TrialOutcome:
-    """Simulate one trial and store its series and metrics (series first, metrics last).
+    """Simulate one trial and store its series and metrics as one unit (:func:`write_trial`).
 
     ``engine``: ``auto`` (the compiled :mod:`scararepro.engine` when it supports ``cfg``,
     else the reference), ``reference`` (:func:`scararepro.sim.simulate`) or ``numba``.
@@ -189,9 +191,7 @@ def run_trial(
                 compile_s = time.perf_counter() - t0
         res, used = eng.run(cfg, engine=engine, progress=progress)
     t1 = time.perf_counter()
-    m = {**trial_metrics(cfg, res), "engine": used}
-    write_parquet(trial_dir / SERIES, res.to_pandas())
-    write_json(trial_dir / METRICS, m)
+    m = write_trial(trial_dir, res.to_pandas(), {**trial_metrics(cfg, res), "engine": used})
     t2 = time.perf_counter()
     seconds = {"compile": compile_s, "simulate": t1 - t0 - compile_s, "write": t2 - t1}
     return TrialOutcome(cfg.name, trial_dir.name, m, False, seconds)
@@ -212,6 +212,7 @@ def manifest(exp: Experiment, outcomes: list[TrialOutcome], wall: float, complet
         "config_file_sha256": file_sha,
         "config_hash": hashlib.sha256(repr(resolved).encode()).hexdigest()[:16],
         "resolved_config": resolved,
+        "overrides": list(exp.overrides),
         "trials": [
             {
                 "name": o.name,
@@ -233,12 +234,133 @@ def manifest(exp: Experiment, outcomes: list[TrialOutcome], wall: float, complet
 TrialRunner = Callable[[TrialConfig, Path], TrialOutcome]
 
 
-def _prepare_logs(exp: Experiment, exp_dir: Path, resume: bool) -> dict:
+def flatten(d: Any, prefix: str = "") -> dict[str, Any]:
+    """A nested mapping as ``{dotted path: leaf value}`` (lists are leaves).
+
+    >>> flatten({"timing": {"T": 50.0, "Ts": 0.001}, "name": "a"})
+    {'timing.T': 50.0, 'timing.Ts': 0.001, 'name': 'a'}
+    """
+    if not isinstance(d, dict):
+        return {prefix: d}
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        key = f"{prefix}.{k}" if prefix else str(k)
+        out.update(flatten(v, key) if isinstance(v, dict) and v else {key: v})
+    return out
+
+
+def config_diff(old: dict, new: dict, limit: int = 4) -> str:
+    """The keys whose values differ, as ``key old -> new`` (at most ``limit``, then a count).
+
+    >>> config_diff({"timing": {"T": 50.0}, "a": 1}, {"timing": {"T": 5.0}, "a": 1})
+    'timing.T 50 -> 5'
+    """
+
+    def fmt(v: Any) -> str:
+        if v is _ABSENT:
+            return "absent"
+        if isinstance(v, float):
+            return f"{v:g}"
+        return json.dumps(v) if not isinstance(v, str) else v
+
+    a, b = flatten(old), flatten(new)
+    keys = [
+        k for k in (*a, *(k for k in b if k not in a)) if a.get(k, _ABSENT) != b.get(k, _ABSENT)
+    ]
+    parts = [f"{k} {fmt(a.get(k, _ABSENT))} -> {fmt(b.get(k, _ABSENT))}" for k in keys[:limit]]
+    if len(keys) > limit:
+        parts.append(f"and {len(keys) - limit} more")
+    return ", ".join(parts)
+
+
+_ABSENT = object()
+
+
+def _old_config(old_manifest: dict | None, name: str, stored_hash: str | None) -> dict | None:
+    """The stored resolved config of trial ``name`` if the manifest's entry is that trial's."""
+    if not old_manifest:
+        return None
+    cfg = next(
+        (c for c in old_manifest.get("resolved_config") or []
+         if isinstance(c, dict) and c.get("name") == name),
+        None,
+    )  # fmt: skip
+    if cfg is None:
+        return None
+    blob = json.dumps(cfg, sort_keys=True).encode()
+    listed = {t.get("name"): t.get("config_hash") for t in old_manifest.get("trials") or []
+              if isinstance(t, dict)}  # fmt: skip
+    if stored_hash in (hashlib.sha256(blob).hexdigest()[:16], listed.get(name)):
+        return cfg
+    return None
+
+
+def read_old_manifest(folder: Path) -> dict | None:
+    """A folder's ``manifest.json`` if readable (for :func:`differs_message`), else None."""
+    try:
+        return read_json(Path(folder) / MANIFEST)
+    except ResultsError:
+        return None
+
+
+def differs_message(
+    folder: Path, cfg: Any, stored_hash: str | None, old_manifest: dict | None, more: int = 0
+) -> str:
+    """One line: which stored trial has another config than ``cfg``, and which keys differ."""
+    old = _old_config(old_manifest, cfg.name, stored_hash)
+    diff = config_diff(old, cfg.model_dump(mode="json")) if old is not None else ""
+    if not diff:
+        diff = f"config_hash {stored_hash} -> {cfg.config_hash()}"
+    also = f" (and {more} more trial{'s' if more > 1 else ''})" if more else ""
+    return (
+        f"{Path(folder) / cfg.name}: stored trial has a different config ({diff}){also}; "
+        "use --fresh to replace it, or another --out"
+    )
+
+
+@dataclass(frozen=True)
+class Resume:
+    """What a stored trial means for a run: ``metrics`` to reuse (None: run it), a note."""
+
+    metrics: dict | None = None
+    note: str | None = None
+
+
+def check_stored(exp_dir: Path, trials) -> dict[str, Resume]:
+    """Decide, before anything is written, what a resumed run does with each trial.
+
+    A whole trial with the same config hash is reused; an absent one is run; a damaged
+    or mixed one (series not the one its metrics were written with, a file missing, an
+    older format without the series hash) is rerun, with a note saying why. A stored
+    trial of another config raises :class:`scararepro.storage.StoredConfigDiffers`, whose
+    message names the first such trial and the keys that differ (old -> new).
+    """
+    exp_dir = Path(exp_dir)
+    out: dict[str, Resume] = {}
+    differ = []
+    for cfg in trials:
+        st = inspect_trial(exp_dir / trial_dirname(cfg.name))
+        if not st.exists:
+            out[cfg.name] = Resume()
+        elif st.config_hash != cfg.config_hash() and st.problem in (None, NO_SERIES_HASH):
+            differ.append((cfg, st.config_hash))
+        elif st.whole:
+            out[cfg.name] = Resume(st.metrics)
+        else:
+            out[cfg.name] = Resume(None, f"stored trial not reused: {st.problem}; rerun")
+    if differ:
+        cfg, h = differ[0]
+        raise StoredConfigDiffers(
+            differs_message(exp_dir, cfg, h, read_old_manifest(exp_dir), len(differ) - 1)
+        )
+    return out
+
+
+def _prepare_logs(exp: Experiment, plan: dict[str, Resume]) -> dict:
     """Read every logged trial that will run; raises scararepro.logs.LogError on a bad one."""
     todo = [
         c for c in exp.trials
-        if c.source == "log"
-        and not (resume and _stored_hash(exp_dir / trial_dirname(c.name)) == c.config_hash())
+        if c.source == "log" and (c.name not in plan or plan[c.name].metrics is None)
     ]  # fmt: skip
     if not todo:
         return {}
@@ -261,31 +383,42 @@ def run_experiment(
 
     ``engine`` chooses the simulation loop of each trial, see :func:`run_trial`.
 
-    Trials already stored with the same config hash are skipped when ``resume``. On
-    KeyboardInterrupt the manifest is written (``complete: false``) and the interrupt
-    re-raised; finished trials stay on disk.
+    The folder is locked for the whole run (:func:`scararepro.storage.results_lock`;
+    another writer raises :class:`scararepro.storage.ResultsBusy`) and what a killed run
+    left is cleaned first. With ``resume``, stored trials are checked by
+    :func:`check_stored` before anything is written: whole trials of the same config are
+    skipped, damaged ones rerun (``TrialOutcome.note`` says why), and a trial of another
+    config raises :class:`scararepro.storage.StoredConfigDiffers`. ``resume=False``
+    (``--fresh``) reruns and replaces every trial. On KeyboardInterrupt the manifest is
+    written (``complete: false``) and the interrupt re-raised; finished trials stay on disk.
     """
     exp_dir = Path(out_dir) / exp.name
-    t0 = time.perf_counter()
-    outcomes: list[TrialOutcome] = []
-    complete = False
-    # logged trials are read and validated in full before anything is written (issue 4)
-    log_data = _prepare_logs(exp, exp_dir, resume)
-    try:
-        for i, cfg in enumerate(exp.trials):
-            tdir = exp_dir / trial_dirname(cfg.name)
-            if on_start:
-                on_start(i, cfg)
-            if resume and _stored_hash(tdir) == cfg.config_hash():
-                o = TrialOutcome(cfg.name, tdir.name, read_json(tdir / METRICS), True)
-            elif cfg.source == "log":
-                o = run_log_trial(cfg, tdir, log_data.pop(cfg.name, None))
-            else:
-                o = run_trial(cfg, tdir, progress=progress, engine=engine)
-            outcomes.append(o)
-            if on_done:
-                on_done(o)
-        complete = True
-    finally:
-        write_json(exp_dir / MANIFEST, manifest(exp, outcomes, time.perf_counter() - t0, complete))
+    with results_lock(exp_dir):
+        clean_stale(exp_dir)
+        plan = check_stored(exp_dir, exp.trials) if resume else {}
+        # logged trials are read and validated in full before anything is written (issue 4)
+        log_data = _prepare_logs(exp, plan)
+        t0 = time.perf_counter()
+        outcomes: list[TrialOutcome] = []
+        complete = False
+        try:
+            for i, cfg in enumerate(exp.trials):
+                tdir = exp_dir / trial_dirname(cfg.name)
+                if on_start:
+                    on_start(i, cfg)
+                stored = plan.get(cfg.name, Resume())
+                if stored.metrics is not None:
+                    o = TrialOutcome(cfg.name, tdir.name, stored.metrics, True)
+                elif cfg.source == "log":
+                    o = run_log_trial(cfg, tdir, log_data.pop(cfg.name, None))
+                else:
+                    o = run_trial(cfg, tdir, progress=progress, engine=engine)
+                o.note = stored.note
+                outcomes.append(o)
+                if on_done:
+                    on_done(o)
+            complete = True
+        finally:
+            wall = time.perf_counter() - t0
+            write_json(exp_dir / MANIFEST, manifest(exp, outcomes, wall, complete))
     return outcomes
