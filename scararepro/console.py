@@ -47,8 +47,14 @@ def run_with_console(
             )
         console.print(f"[{i + 1}/{n}] {exp.name}/{cfg.name}: {what}", markup=False, highlight=False)
 
+    def on_done(o: TrialOutcome) -> None:
+        if o.note:
+            console.print(f"note: {exp.name}/{o.name}: {o.note}", markup=False, highlight=False)
+
     try:
-        outcomes = run_experiment(exp, out, resume=resume, on_start=on_start, engine=engine)
+        outcomes = run_experiment(
+            exp, out, resume=resume, on_start=on_start, on_done=on_done, engine=engine
+        )
     except KeyboardInterrupt:
         console.print("interrupted: finished trials are kept; run again to resume")
         return 130

@@ -40,6 +40,7 @@ from scararepro.storage import (
     read_manifest,
     read_metrics,
     read_series,
+    results_lock,
 )
 
 #: Columns a trial's series must have for the figures (the rest are optional).
@@ -168,8 +169,16 @@ def _with_tip(df: pd.DataFrame, config: dict | None) -> pd.DataFrame:
 
 
 def load_experiment_results(exp_dir: Path, with_series: bool) -> ExperimentData:
-    """Read a manifest and every trial it lists. Raises ResultsError when damaged."""
-    exp_dir = Path(exp_dir)
+    """Read a manifest and every trial it lists, holding the folder's shared lock.
+
+    Raises ResultsError when damaged, :class:`scararepro.storage.ResultsBusy` while
+    another process writes the folder (so what is read is one consistent snapshot).
+    """
+    with results_lock(Path(exp_dir), shared=True):
+        return _load_experiment_results(Path(exp_dir), with_series)
+
+
+def _load_experiment_results(exp_dir: Path, with_series: bool) -> ExperimentData:
     man = read_manifest(exp_dir)
     configs = {c.get("name"): c for c in man.get("resolved_config") or [] if isinstance(c, dict)}
     data = ExperimentData(str(man.get("experiment", exp_dir.name)), exp_dir, man)

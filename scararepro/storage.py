@@ -328,12 +328,11 @@ def _holder(fd: int) -> tuple[str, int | None]:
         return "written", None
 
 
-def _busy(folder: Path, fd: int, action: str) -> ResultsBusy:
+def _busy(folder: Path, fd: int, shared: bool) -> ResultsBusy:
     what, pid = _holder(fd)
     who = f" (pid {pid})" if pid else ""
-    return ResultsBusy(
-        f"{folder}: being {what} by another scararepro process{who}; wait or {action}"
-    )
+    then = "wait for it to finish" if shared else "wait or use another --out"
+    return ResultsBusy(f"{folder}: being {what} by another scararepro process{who}; {then}")
 
 
 @contextlib.contextmanager
@@ -372,7 +371,7 @@ def results_lock(folder: Path, *, shared: bool = False) -> Iterator[None]:
         except OSError as exc:
             if exc.errno not in (errno.EACCES, errno.EAGAIN):
                 raise
-            raise _busy(folder, fd, "try again" if shared else "use another --out") from None
+            raise _busy(folder, fd, shared) from None
         if not shared:
             os.ftruncate(fd, 0)
             os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)

@@ -561,6 +561,57 @@ def _stored_rows(table_path: Path) -> dict[str, dict]:
     return out
 
 
+def _sweep_plan(
+    sw: Sweep, sdir: Path, stored: Mapping[str, dict]
+) -> tuple[dict[int, dict], list[SweepTrial], list[str]]:
+    """``(reused rows by index, trials to run, notes)`` of a resumed sweep.
+
+    A trial is reused when the table holds its config hash with status ok/diverged and,
+    with ``store_series``, its folder is whole and of that config; a folder that is not is
+    rerun with a note. A stored trial of the same name but another config (in the table,
+    or a whole folder the table does not list) raises
+    :class:`scararepro.storage.StoredConfigDiffers` before anything is written.
+    """
+    from scararepro.runner import differs_message, read_old_manifest, trial_dirname
+    from scararepro.storage import NO_SERIES_HASH, StoredConfigDiffers, inspect_trial
+
+    by_name = {str(r.get("trial")): r for r in stored.values()}
+    rows: dict[int, dict] = {}
+    todo: list[SweepTrial] = []
+    notes: list[str] = []
+    differ: list[tuple[SweepTrial, str | None]] = []
+    for st in sw.trials:
+        old = stored.get(st.config_hash)
+        named = by_name.get(st.config.name)
+        if old is None and named is not None:
+            differ.append((st, str(named.get("config_hash"))))
+            continue
+        if sw.spec.store_series:
+            f = inspect_trial(sdir / trial_dirname(st.config.name))
+            if old is None:
+                if f.exists and f.config_hash != st.config_hash and f.problem in (
+                    None, NO_SERIES_HASH,
+                ):  # fmt: skip
+                    differ.append((st, f.config_hash))
+                    continue
+            elif not f.whole or f.config_hash != st.config_hash:
+                if not f.exists:
+                    why = "trial folder missing"
+                else:
+                    why = f.problem or f"its folder holds config {f.config_hash}"
+                notes.append(f"{st.config.name}: stored trial not reused: {why}; rerun")
+                old = None
+        if old is not None:
+            rows[st.index] = table_row(st, old)
+        else:
+            todo.append(st)
+    if differ:
+        st, h = differ[0]
+        msg = differs_message(sdir, st.config, h, read_old_manifest(sdir), len(differ) - 1)
+        raise StoredConfigDiffers(msg)
+    return rows, todo, notes
+
+
 def run_sweep(
     sw: Sweep,
     out_dir: Path,
@@ -570,41 +621,62 @@ def run_sweep(
     engine: str = "auto",
     on_result: Callable[[SweepTrial, dict, bool], None] | None = None,
     on_plan: Callable[[int, int], None] | None = None,
+    on_note: Callable[[str], None] | None = None,
 ) -> SweepSummary:
     """Run ``sw`` under ``out_dir/<name>/``; store the table and the manifest.
 
     Parameters
     ----------
     executor : a :class:`scararepro.executors.Executor` (default: local processes).
-    resume : skip trials whose config hash is stored with status ok/diverged.
+    resume : skip trials stored whole with status ok/diverged and the same config hash
+        (see :func:`_sweep_plan`; a stored trial of another config raises
+        :class:`scararepro.storage.StoredConfigDiffers`). ``False`` (``--fresh``) reruns
+        and replaces every trial.
     engine : ``auto`` (compiled loop where supported), ``reference`` (sim.py) or ``numba``.
     on_result : called as ``on_result(trial, row, skipped)`` after each trial.
     on_plan : called once as ``on_plan(total, to_run)`` before running.
+    on_note : called with one line for each stored trial that is rerun, and why.
 
-    On KeyboardInterrupt the executor is stopped, finished trials are written (``complete:
+    The folder is locked while the sweep runs (another writer raises
+    :class:`scararepro.storage.ResultsBusy`) and what a killed run left is cleaned
+    first. With ``store_series`` each trial folder is written as one unit. On
+    KeyboardInterrupt the executor is stopped, finished trials are written (``complete:
     false`` in the manifest) and the interrupt is re-raised.
     """
-    from scararepro.executors import LocalExecutor, TrialResult, TrialTask, run_task
-    from scararepro.runner import TrialOutcome, manifest, trial_dirname
-    from scararepro.storage import MANIFEST, METRICS, SERIES, write_json, write_parquet
+    from scararepro.storage import clean_stale, results_lock
 
     sdir = Path(out_dir) / sw.name
+    with results_lock(sdir):
+        clean_stale(sdir)
+        return _run_sweep_locked(sw, sdir, executor, resume, engine, on_result, on_plan, on_note)
+
+
+def _run_sweep_locked(
+    sw: Sweep,
+    sdir: Path,
+    executor: Any,
+    resume: bool,
+    engine: str,
+    on_result: Callable[[SweepTrial, dict, bool], None] | None,
+    on_plan: Callable[[int, int], None] | None,
+    on_note: Callable[[str], None] | None,
+) -> SweepSummary:
+    """The body of :func:`run_sweep`, run holding the folder's lock."""
+    from scararepro.executors import LocalExecutor, TrialResult, TrialTask, run_task
+    from scararepro.runner import TrialOutcome, manifest, trial_dirname
+    from scararepro.storage import MANIFEST, METRICS, write_json, write_parquet, write_trial
+
     table_path = sdir / SWEEP_TABLE
     t0 = time.perf_counter()
     stored = _stored_rows(table_path) if resume else {}
     current = {t.config_hash for t in sw.trials}
     dropped = sum(1 for h in stored if h not in current)
 
-    rows: dict[int, dict] = {}
-    todo: list[SweepTrial] = []
-    for st in sw.trials:
-        old = stored.get(st.config_hash)
-        has_series = (sdir / trial_dirname(st.config.name) / SERIES).is_file()
-        if old is not None and (has_series or not sw.spec.store_series):
-            rows[st.index] = table_row(st, old)
-        else:
-            todo.append(st)
+    rows, todo, notes = _sweep_plan(sw, sdir, stored)
     skipped = len(rows)
+    for note in notes:
+        if on_note:
+            on_note(note)
     if on_plan:
         on_plan(len(sw.trials), len(todo))
     for st in sw.trials:
@@ -680,9 +752,7 @@ def run_sweep(
                 for item in items:
                     st = by_hash[item.metrics["config_hash"]]
                     if item.series is not None:
-                        tdir = sdir / trial_dirname(st.config.name)
-                        write_parquet(tdir / SERIES, item.series)
-                        write_json(tdir / METRICS, item.metrics)
+                        write_trial(sdir / trial_dirname(st.config.name), item.series, item.metrics)
                     rows[st.index] = table_row(st, item.metrics)
                     since += 1
                     if on_result:
@@ -759,7 +829,13 @@ def run_with_progress(
     state = {"diverged": 0, "errors": 0, "ran": 0, "t0": time.perf_counter()}
     task = progress.add_task(sw.name, total=len(sw.trials), rate="", diverged=0, errors=0)
 
+    notes: list[str] = []
+
     def on_plan(total: int, to_run: int) -> None:
+        for note in notes[:5]:
+            err.print(f"note: {note}", markup=False, highlight=False)
+        if len(notes) > 5:
+            err.print(f"note: and {len(notes) - 5} more stored trials are rerun", markup=False)
         if total > to_run:
             err.print(f"{sw.name}: {total - to_run} of {total} trials already stored (skipped)")
 
@@ -779,7 +855,7 @@ def run_with_progress(
         with progress:
             summary = run_sweep(
                 sw, out_dir, executor=executor, resume=resume, engine=engine,
-                on_result=on_result, on_plan=on_plan,
+                on_result=on_result, on_plan=on_plan, on_note=notes.append,
             )  # fmt: skip
     except KeyboardInterrupt:
         err.print("interrupted: finished trials are kept in sweep.parquet; run again to resume")
