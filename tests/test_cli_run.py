@@ -61,8 +61,12 @@ def test_run_writes_the_documented_layout_and_resumes(cli, tmp_path):
         assert path.read_bytes() == first[t["name"]]
 
 
-def test_a_changed_config_reruns_only_the_changed_trial(cli, tmp_path):
+def test_a_changed_config_is_refused_until_fresh(cli, tmp_path):
+    """Issue 9: a stored trial of another config is never replaced silently."""
+    import pytest
+
     from scararepro.runner import trial_dirname
+    from scararepro.storage import StoredConfigDiffers
 
     cfg = write_experiment(tmp_path / "e.yaml", TRIALS, DEFAULTS, name="cli")
     out = tmp_path / "runs"
@@ -71,9 +75,12 @@ def test_a_changed_config_reruns_only_the_changed_trial(cli, tmp_path):
     before = [p.stat().st_mtime_ns for p in paths]
     trials = [TRIALS[0], {**TRIALS[1], "controller": {"kind": "grnn", "gains": {"b3": 10}}}]
     write_experiment(tmp_path / "e.yaml", trials, DEFAULTS, name="cli")
-    _run(cli, cfg, out)
-    after = [p.stat().st_mtime_ns for p in paths]
-    assert after[0] == before[0] and after[1] != before[1]
+    with pytest.raises(
+        StoredConfigDiffers, match=r"<grnn & co>: .*\(controller.gains.b3 50 -> 10\)"
+    ):
+        cli("run", cfg, "--out", out)  # the lead maps ResultsError to exit 2 in cli.run
+    assert [p.stat().st_mtime_ns for p in paths] == before
+    _run(cli, cfg, out, "--fresh")
     assert (
         json.loads(paths[1].read_text())["config_hash"]
         == read_manifest(out / "cli")["trials"][1]["config_hash"]

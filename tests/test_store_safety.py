@@ -493,16 +493,23 @@ def test_sweep_with_a_differing_config_is_refused(tmp_path):
 
 
 # --------------------------------------------------------------------------- real kills
-def _kill_loop(cmd: list, folder: Path, kills: int, seed: int, window: tuple[float, float]):
+def _kill_loop(cmd: list, folder: Path, kills: int, seed: int, t_start: float, t_sim: float,
+               total: int) -> tuple[int, int]:  # fmt: skip
     """SIGKILL ``cmd`` at random times until it has been killed ``kills`` times (or ends);
-    after each kill, every stored trial must be whole. Returns (kills, kills mid-write)."""
+    after each kill, every stored trial must be whole. Returns (kills, kills mid-write).
+
+    Each kill falls uniformly in start-up (``t_start``) plus what is left of the trials
+    (``t_sim`` for all ``total``), so kills hit start-up, trials, writes and the end.
+    """
     rng = random.Random(seed)
     n = mid = 0
     while n < kills:
+        done = len(_metrics_files(folder)) if folder.is_dir() else 0
+        wait = rng.uniform(0.5 * t_start, t_start + t_sim * (total - done) / total)
         p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                              env=_env(), start_new_session=True)  # fmt: skip
         try:
-            p.wait(timeout=rng.uniform(*window))
+            p.wait(timeout=wait)
             break  # it finished before the kill: the folder is complete
         except subprocess.TimeoutExpired:
             _kill(p)
@@ -516,21 +523,25 @@ def _kill_loop(cmd: list, folder: Path, kills: int, seed: int, window: tuple[flo
 @pytest.mark.parametrize("kind", ["run", "sweep"])
 def test_sigkill_at_random_times_then_resume_equals_a_clean_run(tmp_path, kind):
     trials = [{"name": f"g{i}", "controller": {"kind": "grnn", "gains": {"b2": 2.0 + i}}}
-              for i in range(8)]  # fmt: skip
+              for i in range(12)]  # fmt: skip
     if kind == "run":
         f = write_experiment(tmp_path / "k.yaml", trials, DEFAULTS, name="k")
         extra = ["--engine", "reference"]
         name = "k"
     else:
-        f = _write_sweep(tmp_path, store=True, n=8)
+        f = _write_sweep(tmp_path, store=True, n=12)
         extra = ["--engine", "reference", "--workers", "1", "--no-progress"]
         name = "tiny-sweep"
     clean_out, out = tmp_path / "clean", tmp_path / "killed"
+    t0 = time.perf_counter()
     r = _cli_subprocess(kind, f, "--out", clean_out, *extra, timeout=300)
     assert r.returncode == 0, r.stderr
+    t1 = time.perf_counter()
+    r = _cli_subprocess(kind, f, "--out", clean_out, *extra, timeout=300)  # all stored
+    t_start = time.perf_counter() - t1
     cmd = [PY, "-m", "scararepro", kind, str(f), "--out", str(out), *extra]
-    n, mid = _kill_loop(cmd, out / name, kills=4, seed=11 if kind == "run" else 12,
-                        window=(1.5, 4.0))  # fmt: skip
+    n, mid = _kill_loop(cmd, out / name, kills=5, seed=11 if kind == "run" else 12,
+                        t_start=t_start, t_sim=max(t1 - t0 - t_start, 0.5), total=12)  # fmt: skip
     print(f"{kind}: {n} SIGKILLs, {mid} left temporary files")
     r = _cli_subprocess(kind, f, "--out", out, *extra, timeout=300)
     assert r.returncode == 0, r.stderr
