@@ -124,6 +124,10 @@ def run_with_console(
             how = "stored" if o.skipped else f"engine {o.metrics.get('engine', 'log')}"
             say(f"    {o.name}: {how}" + (f"; {secs}" if secs else ""))
 
+    def on_done(o: TrialOutcome) -> None:
+        if o.note:
+            console.print(f"note: {exp.name}/{o.name}: {o.note}", markup=False, highlight=False)
+
     try:
         outcomes = run_experiment(
             exp, out, resume=resume, on_start=on_start, on_done=on_done, engine=engine
