@@ -97,10 +97,10 @@ def _pool_init() -> None:
 
 def _pool_task(cfg) -> dict:
     """One sweep task: simulate a trial with the compiled engine and compute its metrics."""
-    from scararepro import engine
+    from scararepro import loop
     from scararepro.runner import trial_metrics
 
-    res, _ = engine.run(cfg, engine="numba")
+    res, _ = loop.run(cfg, engine="numba")
     return trial_metrics(cfg, res)
 
 

@@ -93,13 +93,6 @@ def _describe(cfg: Any) -> str:
     )
 
 
-def _selected(exp: Experiment, only: list[str] | None) -> Experiment:
-    if only is None:
-        return exp
-    keep = tuple(t for t in exp.trials if t.name in only)
-    return exp.model_copy(update={"trials": keep})
-
-
 def run_with_console(
     exp: Experiment, out: Path, *, resume: bool, profile: bool, t_import: float,
     engine: str = "auto", only: list[str] | None = None, as_json: bool = False,
@@ -107,8 +100,7 @@ def run_with_console(
 ) -> int:  # fmt: skip
     """Run ``exp`` with progress on stderr and a summary on stdout; return the exit code."""
     console = Console(stderr=True)
-    exp = _selected(exp, only)
-    n = len(exp.trials)
+    n = len(exp.trials) if only is None else len(only)
     t0 = time.perf_counter()
 
     def say(msg: str) -> None:
@@ -123,15 +115,14 @@ def run_with_console(
             secs = ", ".join(f"{k} {v:.2f} s" for k, v in o.seconds.items())
             how = "stored" if o.skipped else f"engine {o.metrics.get('engine', 'log')}"
             say(f"    {o.name}: {how}" + (f"; {secs}" if secs else ""))
-
-    def on_done(o: TrialOutcome) -> None:
         if o.note:
             console.print(f"note: {exp.name}/{o.name}: {o.note}", markup=False, highlight=False)
 
     try:
         outcomes = run_experiment(
-            exp, out, resume=resume, on_start=on_start, on_done=on_done, engine=engine
-        )
+            exp, out, resume=resume, on_start=on_start, on_done=on_done, engine=engine,
+            only=only,
+        )  # fmt: skip
     except KeyboardInterrupt:
         console.print("interrupted: finished trials are kept; run again to resume")
         return 130
@@ -167,7 +158,6 @@ def dry_run_plan(
     """
     from scararepro.runner import planned_action
 
-    exp = _selected(exp, only)
     return [
         {
             "name": cfg.name,
@@ -175,6 +165,7 @@ def dry_run_plan(
             "config": cfg.model_dump(mode="json"),
         }
         for cfg in exp.trials
+        if only is None or cfg.name in only
     ]
 
 

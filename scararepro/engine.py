@@ -71,8 +71,6 @@ from scararepro import saturation as satmod
 from scararepro.config import TrialConfig
 from scararepro.scenario import SimResult, fault_mask, plant_params, reference_arrays
 
-ENGINES = ("auto", "reference", "numba")
-
 
 class EngineUnsupported(Exception):
     """The compiled engine cannot run this config; ``str()`` is one line saying why."""
@@ -978,37 +976,3 @@ def unsupported_reason(cfg: TrialConfig) -> str | None:
     except EngineUnsupported as exc:
         return str(exc)
     return None
-
-
-def run(cfg: TrialConfig, engine: str = "auto", progress=None) -> tuple[SimResult, str]:
-    """Simulate ``cfg`` with ``engine``: THE one place that chooses the loop.
-
-    Parameters
-    ----------
-    cfg : a simulated trial.
-    engine : ``auto`` (the compiled loop when :func:`check_supported` passes, else the
-        reference), ``reference`` (:func:`scararepro.sim.simulate`) or ``numba`` (the
-        compiled loop, or :class:`EngineUnsupported` with a one-line reason).
-    progress : passed to the loop.
-
-    Returns
-    -------
-    (SimResult, str)
-        The result and the name of the loop used, ``"numba"`` or ``"reference"``. When
-        ``auto`` fell back, ``result.extra["engine_fallback"]`` says why.
-    """
-    if engine not in ENGINES:
-        raise ValueError(f"engine {engine!r}: expected one of {ENGINES}")
-    reason = None
-    if engine != "reference":
-        reason = unsupported_reason(cfg)
-        if reason is None:
-            return simulate(cfg, progress=progress), "numba"
-        if engine == "numba":
-            raise EngineUnsupported(reason)
-    from scararepro.sim import simulate as ref_simulate  # the fallback, imported only here
-
-    res = ref_simulate(cfg, progress=progress)
-    if reason is not None:
-        res.extra["engine_fallback"] = reason
-    return res, "reference"

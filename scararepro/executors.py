@@ -56,24 +56,10 @@ class TrialResult:
     extra: dict = field(default_factory=dict)
 
 
-def _simulate(cfg, engine: str):
-    """``(SimResult, engine name)``: the compiled engine if present and able, else sim.py."""
-    if engine != "reference":
-        try:
-            from scararepro import engine as eng
-        except ImportError:
-            if engine == "numba":
-                raise
-        else:
-            return eng.run(cfg, engine=engine)
-    from scararepro.sim import simulate
-
-    return simulate(cfg), "reference"
-
-
 def _run_one(cfg_json: dict, store_series: bool, engine: str = "auto") -> TrialResult:
     import time
 
+    from scararepro import loop
     from scararepro.config import TrialConfig
     from scararepro.runner import trial_metrics
     from scararepro.sweep import error_metrics
@@ -81,7 +67,7 @@ def _run_one(cfg_json: dict, store_series: bool, engine: str = "auto") -> TrialR
     cfg = TrialConfig.model_validate(cfg_json)
     t0 = time.perf_counter()
     try:
-        res, used = _simulate(cfg, engine)
+        res, used = loop.run(cfg, engine=engine)
         m = {**trial_metrics(cfg, res), "engine": used}
         series = res.to_pandas() if store_series else None
     except Exception as exc:  # recorded as an error trial; the sweep goes on

@@ -11,19 +11,17 @@ from __future__ import annotations
 
 import hashlib
 import json
-import platform
 import re
-import subprocess
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from scararepro import __version__
+from scararepro import loop
 from scararepro import metrics as metrics_mod
 from scararepro.config import Experiment, TrialConfig
+from scararepro.provenance import build_info, package_versions, workdir_repository
 from scararepro.storage import (
     MANIFEST,
     NO_SERIES_HASH,
@@ -38,8 +36,6 @@ from scararepro.storage import (
     write_trial,
 )
 
-_PACKAGES = ("numpy", "scipy", "pandas", "pyarrow", "pydantic", "pyyaml", "numba")
-
 
 def trial_dirname(name: str) -> str:
     """A file-system-safe folder name for a trial; a short hash keeps it unique.
@@ -53,34 +49,6 @@ def trial_dirname(name: str) -> str:
     if slug == name:
         return slug
     return f"{slug[:60]}-{hashlib.sha256(name.encode()).hexdigest()[:8]}"
-
-
-def package_versions() -> dict[str, str]:
-    out = {"python": platform.python_version(), "scararepro": __version__}
-    for p in _PACKAGES:
-        try:
-            out[p] = metadata.version(p)
-        except metadata.PackageNotFoundError:
-            out[p] = "absent"
-    return out
-
-
-def git_commit(where: Path | None = None) -> str | None:
-    """The commit of the source tree (``-dirty`` if modified), or None outside git."""
-    cwd = where or Path(__file__).resolve().parent
-    try:
-        sha = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=cwd, capture_output=True, text=True, timeout=5
-        )
-        if sha.returncode != 0:
-            return None
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=cwd, capture_output=True, text=True, timeout=5,
-        )  # fmt: skip
-        return sha.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
-    except (OSError, subprocess.SubprocessError):
-        return None
 
 
 @dataclass
@@ -178,18 +146,8 @@ def run_trial(
     if cfg.source == "log":  # a LogTrialConfig (issue 4)
         return run_log_trial(cfg, trial_dir)
     t0 = time.perf_counter()
-    compile_s = 0.0
-    if engine == "reference":
-        from scararepro.sim import simulate
-
-        res, used = simulate(cfg, progress=progress), "reference"
-    else:
-        from scararepro import engine as eng  # numba: its import counts as compile time
-
-        if engine == "numba" or eng.available(cfg):
-            if eng.warmup() > 0.0:  # the first compiled trial of this process
-                compile_s = time.perf_counter() - t0
-        res, used = eng.run(cfg, engine=engine, progress=progress)
+    compile_s = loop.compile_seconds(cfg, engine)
+    res, used = loop.run(cfg, engine=engine, progress=progress)
     t1 = time.perf_counter()
     m = write_trial(trial_dir, res.to_pandas(), {**trial_metrics(cfg, res), "engine": used})
     t2 = time.perf_counter()
@@ -226,7 +184,8 @@ def manifest(exp: Experiment, outcomes: list[TrialOutcome], wall: float, complet
         ],  # fmt: skip
         "complete": complete,
         "versions": package_versions(),
-        "git_commit": git_commit(),
+        "scararepro": build_info(),
+        "workdir_repository": workdir_repository(),
         "wall_time_s": round(wall, 3),
     }
 
@@ -356,10 +315,10 @@ def check_stored(exp_dir: Path, trials) -> dict[str, Resume]:
     return out
 
 
-def _prepare_logs(exp: Experiment, plan: dict[str, Resume]) -> dict:
+def _prepare_logs(trials, plan: dict[str, Resume]) -> dict:
     """Read every logged trial that will run; raises scararepro.logs.LogError on a bad one."""
     todo = [
-        c for c in exp.trials
+        c for c in trials
         if c.source == "log" and (c.name not in plan or plan[c.name].metrics is None)
     ]  # fmt: skip
     if not todo:
@@ -378,10 +337,14 @@ def run_experiment(
     on_done: Callable[[TrialOutcome], None] | None = None,
     progress=None,
     engine: str = "auto",
+    only: Sequence[str] | None = None,
 ) -> list[TrialOutcome]:
     """Run every trial of ``exp`` under ``out_dir/<experiment>/`` and write the manifest.
 
-    ``engine`` chooses the simulation loop of each trial, see :func:`run_trial`.
+    ``engine`` chooses the simulation loop of each trial, see :func:`run_trial`. ``only``
+    names the trials to run (``run --trial`` / ``-k``); the others are left as they are on
+    disk, and the manifest still lists those stored whole with their config (the returned
+    outcomes are those of ``only``).
 
     The folder is locked for the whole run (:func:`scararepro.storage.results_lock`;
     another writer raises :class:`scararepro.storage.ResultsBusy`) and what a killed run
@@ -393,16 +356,18 @@ def run_experiment(
     written (``complete: false``) and the interrupt re-raised; finished trials stay on disk.
     """
     exp_dir = Path(out_dir) / exp.name
+    chosen = [c for c in exp.trials if only is None or c.name in only]
     with results_lock(exp_dir):
         clean_stale(exp_dir)
-        plan = check_stored(exp_dir, exp.trials) if resume else {}
+        plan = check_stored(exp_dir, chosen) if resume else {}
         # logged trials are read and validated in full before anything is written (issue 4)
-        log_data = _prepare_logs(exp, plan)
+        log_data = _prepare_logs(chosen, plan)
+        kept = _stored_elsewhere(exp_dir, [c for c in exp.trials if c not in chosen])
         t0 = time.perf_counter()
         outcomes: list[TrialOutcome] = []
         complete = False
         try:
-            for i, cfg in enumerate(exp.trials):
+            for i, cfg in enumerate(chosen):
                 tdir = exp_dir / trial_dirname(cfg.name)
                 if on_start:
                     on_start(i, cfg)
@@ -420,17 +385,40 @@ def run_experiment(
             complete = True
         finally:
             wall = time.perf_counter() - t0
-            write_json(exp_dir / MANIFEST, manifest(exp, outcomes, wall, complete))
+            listed = {o.name: o for o in (*kept, *outcomes)}
+            ordered = [listed[c.name] for c in exp.trials if c.name in listed]
+            whole = complete and len(ordered) == len(exp.trials)
+            write_json(exp_dir / MANIFEST, manifest(exp, ordered, wall, whole))
     return outcomes
 
 
+def _stored_elsewhere(exp_dir: Path, trials) -> list[TrialOutcome]:
+    """Trials not chosen for this run that are stored whole with the config asked for."""
+    out = []
+    for cfg in trials:
+        tdir = exp_dir / trial_dirname(cfg.name)
+        st = inspect_trial(tdir)
+        if st.whole and st.config_hash == cfg.config_hash():
+            assert st.metrics is not None
+            out.append(TrialOutcome(cfg.name, tdir.name, st.metrics, True))
+    return out
+
+
 def planned_action(exp: Experiment, cfg, out_dir: Path, *, fresh: bool = False) -> str:
-    """What :func:`run_experiment` would do with trial ``cfg`` of ``exp`` (``run --dry-run``)."""
-    stored = _stored_hash(Path(out_dir) / exp.name / trial_dirname(cfg.name))
-    if stored is None:
+    """What :func:`run_experiment` would do with trial ``cfg`` of ``exp`` (``run --dry-run``).
+
+    The same decision as :func:`check_stored`, for one trial, without raising.
+    """
+    exp_dir = Path(out_dir) / exp.name
+    st = inspect_trial(exp_dir / trial_dirname(cfg.name))
+    if not st.exists:
         return "run"
     if fresh:
         return "run (--fresh: replaces the stored trial)"
-    if stored == cfg.config_hash():
+    if st.config_hash != cfg.config_hash() and st.problem in (None, NO_SERIES_HASH):
+        return "refused: " + differs_message(
+            exp_dir, cfg, st.config_hash, read_old_manifest(exp_dir)
+        )
+    if st.whole:
         return "skip (stored)"
-    return "run (the stored trial has another config)"
+    return f"run (stored trial not reused: {st.problem})"

@@ -879,6 +879,7 @@ def run_with_progress(
             err.print(f"note: and {len(notes) - 5} more stored trials are rerun", markup=False)
         if total > to_run and not quiet:
             err.print(f"{sw.name}: {total - to_run} of {total} trials already stored (skipped)")
+        progress.start()
 
     def on_result(st: SweepTrial, row: dict, skipped: bool) -> None:
         s = row.get("status")
@@ -898,11 +899,13 @@ def run_with_progress(
         )
 
     try:
-        with progress:
+        try:  # the bar starts once the plan is made (a refused sweep prints only its error)
             summary = run_sweep(
                 sw, out_dir, executor=executor, resume=resume, engine=engine,
                 on_result=on_result, on_plan=on_plan, on_note=notes.append,
             )  # fmt: skip
+        finally:
+            progress.stop()
     except KeyboardInterrupt:
         err.print("interrupted: finished trials are kept in sweep.parquet; run again to resume")
         return None, 130

@@ -138,8 +138,9 @@ def test_sweep_set_is_applied_last_and_refused_on_a_swept_key(cli, tmp_path):
     man = read_manifest(out / "prec")
     assert {t["controller"]["gains"]["b2"] for t in man["resolved_config"]} == {9.0}
     assert json.loads(res.stdout)["ran"] == 2
-    # without the --set, nothing stored matches: everything runs again at T = 0.3
-    res = cli(*args, "--json")
+    # without the --set, the stored trials are another config: refused, named, until --fresh
+    _one_line_error(cli(*args, "--json"), "timing.T 0.2 -> 0.3", "--fresh")
+    res = cli(*args, "--json", "--fresh")
     assert json.loads(res.stdout)["ran"] == 2
     assert set(pd.read_parquet(out / "prec" / "sweep.parquet")["T"]) == {0.3}
     _one_line_error(

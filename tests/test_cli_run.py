@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -63,10 +64,8 @@ def test_run_writes_the_documented_layout_and_resumes(cli, tmp_path):
 
 def test_a_changed_config_is_refused_until_fresh(cli, tmp_path):
     """Issue 9: a stored trial of another config is never replaced silently."""
-    import pytest
-
     from scararepro.runner import trial_dirname
-    from scararepro.storage import StoredConfigDiffers
+    from scararepro.storage import ResultsError, StoredConfigDiffers
 
     cfg = write_experiment(tmp_path / "e.yaml", TRIALS, DEFAULTS, name="cli")
     out = tmp_path / "runs"
@@ -75,10 +74,10 @@ def test_a_changed_config_is_refused_until_fresh(cli, tmp_path):
     before = [p.stat().st_mtime_ns for p in paths]
     trials = [TRIALS[0], {**TRIALS[1], "controller": {"kind": "grnn", "gains": {"b3": 10}}}]
     write_experiment(tmp_path / "e.yaml", trials, DEFAULTS, name="cli")
-    with pytest.raises(
-        StoredConfigDiffers, match=r"<grnn & co>: .*\(controller.gains.b3 50 -> 10\)"
-    ):
-        cli("run", cfg, "--out", out)  # the lead maps ResultsError to exit 2 in cli.run
+    res = cli("run", cfg, "--out", out)
+    assert res.exit_code == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert re.search(r"<grnn & co>: .*\(controller.gains.b3 50 -> 10\)", res.stderr)
+    assert issubclass(StoredConfigDiffers, ResultsError)
     assert [p.stat().st_mtime_ns for p in paths] == before
     _run(cli, cfg, out, "--fresh")
     assert (

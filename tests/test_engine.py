@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from conftest import make_trial
 
-from scararepro import engine
+from scararepro import engine, loop
 from scararepro import metrics as metrics_mod
 from scararepro.controllers import CONTROLLERS
 from scararepro.saturation import SATURATIONS
@@ -167,7 +167,7 @@ def test_user_saturation_falls_back_to_reference(monkeypatch):
     with pytest.raises(engine.EngineUnsupported, match="cubic_clip"):
         engine.simulate(cfg)
     assert not engine.available(cfg)
-    res, used = engine.run(cfg, engine="auto")
+    res, used = loop.run(cfg, engine="auto")
     assert used == "reference" and res.status == "ok"
 
 
@@ -193,12 +193,12 @@ def test_auto_falls_back_for_an_observer_the_kernel_does_not_compile(monkeypatch
     assert not engine.available(cfg)
     with pytest.raises(engine.EngineUnsupported, match="'grnn' has no compiled observer"):
         engine.prepare(cfg)
-    res, used = engine.run(cfg, engine="auto")
+    res, used = loop.run(cfg, engine="auto")
     assert used == "reference" and res.status == "ok"
     assert "no compiled observer" in res.extra["engine_fallback"]
     assert np.all(res.delta_hat == 0.01)
     with pytest.raises(engine.EngineUnsupported, match="no compiled observer"):
-        engine.run(cfg, engine="numba")
+        loop.run(cfg, engine="numba")
 
 
 def test_auto_fallback_for_an_uncompiled_observer_through_the_cli(cli, tmp_path, monkeypatch):
@@ -253,14 +253,14 @@ def test_numba_engine_refuses_an_uncompilable_saturation_in_one_line(monkeypatch
     monkeypatch.setitem(SATURATIONS, "np_only", entry)
     cfg = cfg_of(saturation={"kind": "np_only"})
     with pytest.raises(engine.EngineUnsupported) as info:
-        engine.run(cfg, engine="numba")
+        loop.run(cfg, engine="numba")
     assert "np_only" in str(info.value) and "\n" not in str(info.value)
-    assert engine.run(cfg, engine="auto")[1] == "reference"
+    assert loop.run(cfg, engine="auto")[1] == "reference"
 
 
 def test_run_rejects_unknown_engine():
     with pytest.raises(ValueError, match="engine"):
-        engine.run(cfg_of(), engine="fortran")
+        loop.run(cfg_of(), engine="fortran")
 
 
 # ------------------------------------------------------------------ memory, imports

@@ -295,21 +295,21 @@ def test_interrupt_keeps_finished_trials_then_resumes(tmp_path):
 
 
 def test_diverged_and_error_trials_are_recorded_and_do_not_stop(tmp_path, monkeypatch):
-    from scararepro import executors
+    from scararepro import loop
 
     f = write_spec(
         tmp_path / "s.yaml",
         # dq_max = 1e-3 rad/s: the reference itself moves faster, so the trial diverges
         {"grid": {"plant.dq_max": [100.0, 0.001], "controller.gains.b1": [20.0, 21.0]}},
     )
-    real = executors._simulate
+    real = loop.run
 
-    def flaky(cfg, engine):
+    def flaky(cfg, engine="auto", progress=None):
         if cfg.controller.gains.b1 == 21.0 and cfg.plant.dq_max == 100.0:
             raise FloatingPointError("boom")
-        return real(cfg, engine)
+        return real(cfg, engine, progress)
 
-    monkeypatch.setattr(executors, "_simulate", flaky)
+    monkeypatch.setattr(loop, "run", flaky)
     s = run(load_sweep(f), tmp_path / "runs")
     assert s.counts == {"ok": 1, "diverged": 2, "error": 1}
     df = pd.read_parquet(tmp_path / "runs" / "tiny-sweep" / SWEEP_TABLE)
@@ -318,7 +318,7 @@ def test_diverged_and_error_trials_are_recorded_and_do_not_stop(tmp_path, monkey
     div = df[df["status"] == "diverged"]
     assert div["reason"].str.contains("dq_max").all() and div["diverged_at"].notna().all()
     # a rerun retries only the error trial
-    monkeypatch.setattr(executors, "_simulate", real)
+    monkeypatch.setattr(loop, "run", real)
     s = run(load_sweep(f), tmp_path / "runs")
     assert (s.ran, s.counts) == (1, {"ok": 2, "diverged": 2})
 
