@@ -1,7 +1,8 @@
 """The paper's printed numbers, read from ``reference-values.yaml`` (never retyped in code).
 
-The file lives in the shared folder beside the paper, ``<repo>/../shared/paper/``. Set the
-environment variable ``SCARAREPRO_REFERENCE`` to use another copy. A missing or damaged
+The file ships inside the package, ``scararepro/data/reference-values.yaml`` (read with
+:mod:`importlib.resources`, so it works from any install). Set the environment variable
+``SCARAREPRO_REFERENCE`` to the path of another copy to use that one instead. A missing or damaged
 file raises :class:`ReferenceValuesError` (a :class:`~scararepro.storage.ResultsError`)
 whose message is one line naming the file and what was expected.
 
@@ -18,6 +19,8 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
+from importlib import resources
+from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import Any
 
@@ -41,17 +44,21 @@ class ReferenceValuesError(ResultsError):
     """``reference-values.yaml`` is missing or does not have the expected shape."""
 
 
-def repo_root() -> Path:
-    """The source tree holding the package (``scararepro/..``)."""
-    return Path(__file__).resolve().parent.parent
+#: The packaged copy, relative to the package.
+PACKAGED = "data/reference-values.yaml"
 
 
-def default_path() -> Path:
-    """``$SCARAREPRO_REFERENCE`` if set, else ``<repo>/../shared/paper/reference-values.yaml``."""
+def packaged_path() -> Traversable:
+    """The copy shipped in the package, ``scararepro/data/reference-values.yaml``."""
+    return resources.files("scararepro").joinpath(PACKAGED)
+
+
+def default_path() -> Path | Traversable:
+    """``$SCARAREPRO_REFERENCE`` if set, else the packaged copy (:func:`packaged_path`)."""
     env = os.environ.get(ENV_VAR)
     if env:
         return Path(env)
-    return repo_root().parent / "shared" / "paper" / "reference-values.yaml"
+    return packaged_path()
 
 
 def _number(v: Any) -> float | None:
@@ -72,24 +79,29 @@ def _number(v: Any) -> float | None:
     return None
 
 
-def load_reference(path: Path | None = None) -> dict[str, Any]:
+def load_reference(path: Path | Traversable | None = None) -> dict[str, Any]:
     """Read and check the paper's reference values.
 
     Parameters
     ----------
-    path : the YAML file; :func:`default_path` when None.
+    path : path
+        The YAML file; :func:`default_path` when None.
 
     Returns
     -------
-    The parsed mapping. ``table1`` and ``table2`` map a row key to ``{IAE, ITAE}``
-    (converted to floats; units as printed, which the paper does not state); ``claims`` is a list of
-    ``{id, text}``; ``paper_inconsistencies`` a list of strings.
+    dict
+        The parsed mapping. ``table1`` and ``table2`` map a row key to ``{IAE, ITAE}``
+        (converted to floats; units as printed, which the paper does not state); ``claims`` is
+        a list of ``{id, text}``; ``paper_inconsistencies`` a list of strings.
     """
-    path = Path(path) if path is not None else default_path()
+    path = default_path() if path is None else Path(path) if isinstance(path, str) else path
     if not path.is_file():
-        raise ReferenceValuesError(
-            f"{path}: paper reference values missing (set {ENV_VAR} to its location)"
+        why = (
+            f"${ENV_VAR} names this file; unset it to use the packaged copy"
+            if os.environ.get(ENV_VAR)
+            else "the package is incomplete; reinstall scararepro"
         )
+        raise ReferenceValuesError(f"{path}: paper reference values missing ({why})")
     try:
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:

@@ -32,7 +32,7 @@ import pandas as pd
 
 from scararepro import __version__, claims
 from scararepro.check_report import FIGURES, HTML, PDF
-from scararepro.reference import load_reference, reference_row, repo_root
+from scararepro.reference import load_reference, reference_row
 from scararepro.storage import (
     ResultsError,
     _atomic,
@@ -563,16 +563,44 @@ def saturation_figure(fig_dir: Path) -> FigureOut:
 
 
 # ----------------------------------------------------------------------------- docs
+#: Where the report writes its copy of the packaged ``docs/model.md`` (relative to out_dir).
+MODEL_DOC = "docs/model.md"
+
+
+def model_doc_text() -> str | None:
+    """The packaged ``docs/model.md`` (``scararepro/data/docs``), or None if unreadable."""
+    from scararepro.packaged import doc_text
+
+    try:
+        return doc_text("model.md")
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
 def model_doc_sections(path: Path | None = None, max_chars: int = 700) -> list[dict[str, str]]:
     """``##`` / ``###`` sections of ``docs/model.md`` with their first prose paragraph.
 
-    Tables and code blocks are skipped; the paragraph is cut at ``max_chars``. Returns an
-    empty list when the file is absent. ``level`` is 2 or 3.
+    Parameters
+    ----------
+    path : Path, optional
+        A markdown file; the packaged ``docs/model.md`` when None.
+    max_chars : int
+        The paragraph is cut here.
+
+    Returns
+    -------
+    list of dict
+        ``{level, heading, text}`` per section (``level`` is "2" or "3"); tables and code
+        blocks are skipped; empty when the file is absent.
     """
-    path = path or repo_root() / "docs" / "model.md"
-    if not path.is_file():
+    if path is None:
+        text = model_doc_text()
+        if text is None:
+            return []
+    elif not path.is_file():
         return []
-    text = path.read_text(encoding="utf-8", errors="replace")
+    else:
+        text = path.read_text(encoding="utf-8", errors="replace")
     heads = list(re.finditer(r"^(#{2,3})\s+(.+?)\s*$", text, flags=re.M))
     out = []
     for k, m in enumerate(heads):
@@ -646,8 +674,8 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
     import matplotlib
 
     runs_dir, out_dir = Path(runs_dir), Path(out_dir)
+    paper, other = load_results(runs_dir)  # first: a missing folder is named as such
     ref = load_reference()
-    paper, other = load_results(runs_dir)
     fig_dir, tab_dir = out_dir / "figures", out_dir / "tables"
     fig_dir.mkdir(parents=True, exist_ok=True)
     tab_dir.mkdir(parents=True, exist_ok=True)
@@ -681,7 +709,10 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
         for row in claims.condition47_for_config(c)
     ]
     docs = model_doc_sections()
-    docs_link = os.path.relpath(repo_root() / "docs" / "model.md", out_dir.resolve())
+    doc_text = model_doc_text()
+    if doc_text is not None:  # the link points at a copy beside index.html: works installed
+        (out_dir / MODEL_DOC).parent.mkdir(parents=True, exist_ok=True)
+        _write_bytes(out_dir / MODEL_DOC, doc_text.encode("utf-8"))
     env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(Path(__file__).parent / "templates"),
         autoescape=True,
@@ -704,7 +735,7 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
         cond47=cond47,
         differences=_differences(paper, ref),
         docs=docs,
-        docs_link=docs_link,
+        docs_link=MODEL_DOC if doc_text is not None else None,
         sweep_html=sweep_html,
         other=[(e, *metrics_table(e)) for e in other],
         experiments=[*paper.values(), *other],

@@ -12,16 +12,15 @@ import yaml
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 REPO = Path(__file__).resolve().parents[1]
-REFERENCE_VALUES = REPO.parent / "shared/paper/reference-values.yaml"
 DATA = Path(__file__).resolve().parent / "data"
 
 
 @pytest.fixture(scope="session")
 def reference_values() -> dict[str, Any]:
-    """The paper's printed numbers (../shared/paper/reference-values.yaml)."""
-    if not REFERENCE_VALUES.is_file():
-        pytest.skip(f"paper numbers not found at {REFERENCE_VALUES} (shared folder absent)")
-    return yaml.safe_load(REFERENCE_VALUES.read_text(encoding="utf-8"))
+    """The paper's printed numbers, as packaged (scararepro/data/reference-values.yaml)."""
+    from scararepro.reference import packaged_path
+
+    return yaml.safe_load(packaged_path().read_text(encoding="utf-8"))
 
 
 def deep_update(base: dict, over: dict) -> dict:

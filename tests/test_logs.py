@@ -20,7 +20,7 @@ from scararepro.sim import SERIES_COLUMNS
 
 DATA = Path(__file__).resolve().parent / "data" / "logs"
 BAD = DATA / "bad"
-SAMPLE = DATA / "sample.csv"
+SAMPLE = Path(__file__).resolve().parents[1] / "configs" / "examples" / "sample.csv"
 EXAMPLE = Path(__file__).resolve().parents[1] / "configs" / "examples" / "hardware-vs-sim.yaml"
 
 

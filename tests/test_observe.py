@@ -18,7 +18,7 @@ from scararepro.logs import read_log
 from scararepro.observe import replay
 from scararepro.runner import run_experiment
 
-SAMPLE = Path(__file__).resolve().parent / "data" / "logs" / "sample.csv"
+SAMPLE = Path(__file__).resolve().parents[1] / "configs" / "examples" / "sample.csv"
 EXAMPLE = Path(__file__).resolve().parents[1] / "configs" / "examples" / "hardware-vs-sim.yaml"
 TRIALS = [
     {"name": "grnn", "controller": {"kind": "grnn"}},

@@ -1,4 +1,4 @@
-"""Regenerate tests/data/logs/sample.csv: the `twin` trial of hardware-vs-sim.yaml, simulated
+"""Regenerate configs/examples/sample.csv: the `twin` trial of hardware-vs-sim.yaml, simulated
 at 1 kHz and exported in the log format every 10th sample (100 Hz). It is a SIMULATED log.
 
 Run from the repository root:  .venv/bin/python tests/data/logs/make_sample.py
@@ -14,7 +14,7 @@ from scararepro.runner import run_trial
 
 ROOT = Path(__file__).resolve().parents[3]
 CONFIG = ROOT / "configs" / "examples" / "hardware-vs-sim.yaml"
-OUT = Path(__file__).resolve().parent / "sample.csv"
+OUT = CONFIG.parent / "sample.csv"  # configs/ -> scararepro/data/configs/
 
 if __name__ == "__main__":
     twin = next(t for t in load_experiment(CONFIG).trials if t.name == "twin")

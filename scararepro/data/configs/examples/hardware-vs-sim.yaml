@@ -1,6 +1,7 @@
 # A logged run (source: log) beside its simulation twin (source: sim), same trajectory and
-# gains. The log tests/data/logs/sample.csv is NOT from a real arm: it is this file's `twin`
-# trial, simulated and exported at 100 Hz by tests/data/logs/make_sample.py (docs/logs.md).
+# gains. The log sample.csv (beside this file) is NOT from a real arm: it is this file's `twin`
+# trial, simulated and exported at 100 Hz by tests/data/logs/make_sample.py (docs/logs.md;
+# `scararepro init DIR` writes configs/ and docs/ into DIR).
 # Replace `path` and `metadata` with your own recording to compare hardware with simulation.
 experiment: hardware-vs-sim
 description: >-
@@ -18,7 +19,7 @@ trials:
     plant: {payload: {mass: 1.0}}
   - name: logged
     source: log
-    path: ../../tests/data/logs/sample.csv
+    path: sample.csv
     units: {angle: rad, time: s}
     resample: refuse
     metadata:
