@@ -31,12 +31,8 @@ format: install ## Apply ruff format and autofixes
 	$(VENV)/bin/ruff format scararepro tests benchmarks
 	$(VENV)/bin/ruff check --fix scararepro tests benchmarks
 
-reproduce: install ## Both paper experiments + the sweep studies, then the report (HTML + PDF)
-	$(VENV)/bin/scararepro run configs/paper/exp1-controllers.yaml --out $(RUNS)
-	$(VENV)/bin/scararepro run configs/paper/exp2-saturations.yaml --out $(RUNS)
-	$(MAKE) --no-print-directory studies RUNS=$(RUNS)
-	$(VENV)/bin/scararepro report $(RUNS) --out $(REPORTS)
-	$(PY) -m scararepro.check_report $(REPORTS)
+reproduce: install ## Both paper experiments + the sweep studies, the report (HTML + PDF), its check
+	$(VENV)/bin/scararepro reproduce . --out $(RUNS) --reports $(REPORTS)
 
 studies: install ## Run every sweep study in configs/studies/*.yaml (resumes; see docs/sweeps.md)
 	@set -e; for f in configs/studies/*.yaml; do \

@@ -250,3 +250,51 @@ def main() -> None:
     except KeyboardInterrupt:  # pragma: no cover - interactive
         typer.echo("interrupted; finished trials are kept, rerun to resume", err=True)
         sys.exit(130)
+
+
+# --- packaged reproduction (issue 9): init, reproduce ---
+@app.command("init")
+def init_cmd(
+    dest: Annotated[Path, typer.Argument(help="Folder to write configs/ and docs/ into.")],
+    force: Annotated[bool, typer.Option(help="Overwrite files that exist.")] = False,
+) -> None:
+    """Write the paper, study and example configs (with the sample log) and the docs into DEST."""
+    from scararepro.reproduce import InitError, init_folder
+
+    try:
+        written = init_folder(dest, force=force)
+    except InitError as exc:
+        fail(str(exc))
+        return
+    typer.echo(
+        f"{len(written)} files written under {dest}: configs/ (paper, studies, examples), docs/"
+    )
+    typer.echo(f"next: scararepro reproduce {dest}")
+
+
+@app.command("reproduce")
+def reproduce_cmd(
+    root: Annotated[Path, typer.Argument(help="Folder holding configs/ (see init).")] = Path("."),
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Results folder [default: ROOT/runs].")
+    ] = None,
+    reports: Annotated[
+        Path | None, typer.Option("--reports", "-r", help="Report folder [default: ROOT/reports].")
+    ] = None,
+    pdf: Annotated[bool, typer.Option(help="Also render and check report.pdf.")] = True,
+) -> None:
+    """Run both paper experiments and every study of ROOT/configs, then the report and its check."""
+    from scararepro.config import ConfigError
+    from scararepro.report import PdfUnavailable
+    from scararepro.reproduce import ReproduceError, reproduce
+    from scararepro.storage import ResultsError
+
+    try:
+        code = reproduce(root, out or root / "runs", reports or root / "reports", pdf=pdf)
+    except (ReproduceError, ConfigError, ResultsError) as exc:
+        fail(str(exc))
+        return
+    except PdfUnavailable as exc:
+        fail(str(exc), 1)
+        return
+    raise typer.Exit(code)
