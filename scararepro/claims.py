@@ -171,7 +171,8 @@ def verdict_chattering(
     rule = (
         "for every GRNN-SMC trial (status ok) and joint i, chatter_pct_u_i (99th percentile "
         "of |u_i - moving average of u_i| after metrics.chatter_skip, as % of max|u_i|; "
-        f"docs/model.md) lies in [{lo:g}, {hi:g}] % around the claimed {CHATTER_CLAIM_PCT:g} %"
+        "docs/model.md, copied beside the report) "
+        f"lies in [{lo:g}, {hi:g}] % around the claimed {CHATTER_CLAIM_PCT:g} %"
     )
     checks: list[Check] = []
     numbers: list[tuple[str, str]] = []

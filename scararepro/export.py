@@ -1,5 +1,8 @@
 """Write stored trials in the log format (docs/logs.md), so they can be ingested again.
 
+The format is described in ``docs/logs.md`` of a checkout; installed, it is packaged at
+``scararepro/data/docs/logs.md`` and ``scararepro init DIR`` writes it to ``DIR/docs/``.
+
 ``scararepro export RUN_DIR`` takes an experiment folder (with ``manifest.json``) or one
 trial folder (with ``metrics.json`` and ``series.parquet``) and writes one file per trial:
 columns :data:`scararepro.logs.LOG_COLUMNS` in rad, rad/s and s. The velocities are
@@ -163,7 +166,8 @@ def export_run(run_dir: Path, out: Path, fmt: str = "csv", every: int = 1) -> li
         source = m.get("source", "sim")
         kind = "SIMULATED trial (not hardware)" if source == "sim" else f"{source} trial"
         header = [
-            "scararepro export, log format (docs/logs.md): angles rad, velocities rad/s, t s",
+            "scararepro export, log format (docs/logs.md; `scararepro init DIR` writes it): "
+            "angles rad, velocities rad/s, t s",
             f"{kind} {name!r}" + (f" of experiment {experiment!r}" if experiment else ""),
             f"config_hash {m.get('config_hash')}, controller {m.get('controller')}, "
             f"saturation {m.get('saturation')}, every {every} sample(s)",
