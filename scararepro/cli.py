@@ -276,10 +276,10 @@ def init_cmd(
 def reproduce_cmd(
     root: Annotated[Path, typer.Argument(help="Folder holding configs/ (see init).")] = Path("."),
     out: Annotated[
-        Path | None, typer.Option("--out", "-o", help="Results folder [default: ROOT/runs].")
+        Path | None, typer.Option("--out", "-o", help="Results folder (default: ROOT/runs).")
     ] = None,
     reports: Annotated[
-        Path | None, typer.Option("--reports", "-r", help="Report folder [default: ROOT/reports].")
+        Path | None, typer.Option("--reports", "-r", help="Report folder (default: ROOT/reports).")
     ] = None,
     pdf: Annotated[bool, typer.Option(help="Also render and check report.pdf.")] = True,
 ) -> None:
