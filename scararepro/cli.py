@@ -5,14 +5,56 @@ Bad input exits with code 2 and a one-line ``error: ...`` on stderr, without a t
 
 from __future__ import annotations
 
+import os
+import signal
 import sys
 import time
-from pathlib import Path
-from typing import Annotated
-
-import typer
 
 _T_START = time.perf_counter()
+_INTERRUPTED = "interrupted; finished trials are kept, rerun to resume"
+_INTERRUPTED_START = "interrupted while starting; nothing was run"
+
+
+def _exit_at_start(signum: int, frame: object) -> None:  # pragma: no cover - in subprocesses
+    """SIGINT handler while the CLI starts: one line, exit 130 at once (no exception).
+
+    A ``KeyboardInterrupt`` raised inside an import is not reliable: CPython turns it into
+    a ``RuntimeError`` in ``__set_name__``, pydantic-core prints and swallows it, ....
+    Nothing has been written yet, so exiting here loses nothing.
+    """
+    os.write(2, f"{_INTERRUPTED_START}\n".encode())
+    os._exit(130)
+
+
+def _start_handler() -> object:
+    """Install :func:`_exit_at_start` for SIGINT (main thread, default handler only).
+
+    Returns
+    -------
+    object
+        The previous handler, to give to :func:`_restore_handler`, or ``None`` if nothing
+        was installed (SIGINT ignored, e.g. a background job, or not the main thread).
+    """
+    try:
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            return signal.signal(signal.SIGINT, _exit_at_start)
+    except ValueError:  # not the main thread
+        pass
+    return None
+
+
+def _restore_handler(previous: object) -> None:
+    if previous is not None:
+        signal.signal(signal.SIGINT, previous)  # type: ignore[arg-type]
+
+
+_previous = _start_handler()
+from pathlib import Path  # noqa: E402
+from typing import Annotated  # noqa: E402
+
+import typer  # noqa: E402
+
+_restore_handler(_previous)  # importing this module (tests) leaves SIGINT as it was
 
 app = typer.Typer(
     add_completion=False,
@@ -243,10 +285,87 @@ def sweep(
     raise typer.Exit(code)
 
 
+def _from_interrupt(exc: BaseException) -> bool:
+    """Whether ``exc`` (a SystemExit) is typer's silent ``Exit(130)`` for a Ctrl-C."""
+    seen: set[int] = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return False
+
+
+def _exit_interrupted() -> None:
+    """Exit with code 130 now, after the ``atexit`` handlers and a flush of stdout/stderr.
+
+    Not ``sys.exit``: CPython exits by re-raising SIGINT (status -2, not 130) when a
+    ``KeyboardInterrupt`` once surfaced in code run through ``PyRun_*`` (some C-extension
+    imports do), even if it was caught later.
+    """
+    import atexit
+
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(130)
+
+
+#: what each command imports (lazily) before its work starts; :func:`main` imports it
+#: while Ctrl-C still exits at once (see :func:`_exit_at_start`)
+_PRELOAD = {
+    "sweep": (
+        "scararepro.config", "scararepro.executors", "scararepro.storage",
+        "scararepro.runner", "scararepro.sweep", "scararepro.stats", "pandas",
+        "pyarrow.parquet", "rich.console", "rich.progress", "rich.table",
+    ),
+    "run": (
+        "scararepro.config", "scararepro.console", "scararepro.runner", "scararepro.storage",
+        "scararepro.logs", "pandas", "pyarrow.parquet",
+    ),
+    "export": ("scararepro.export", "scararepro.storage"),
+    "observe": ("scararepro.config", "scararepro.logs", "scararepro.observe"),
+}  # fmt: skip
+
+
+def _preload(argv: list[str]) -> None:
+    """Import the modules of the command in ``argv`` (not for ``--help``)."""
+    import importlib
+
+    words = [a for a in argv if not a.startswith("-")]
+    if not words or "--help" in argv:
+        return
+    for name in _PRELOAD.get(words[0], ()):
+        try:
+            importlib.import_module(name)
+        except ImportError:  # the command itself reports a missing module
+            pass
+
+
 def main() -> None:
-    """Console-script entry point."""
+    """Console-script entry point (also ``python -m scararepro``).
+
+    Ctrl-C ends the CLI with one line on stderr and exit code 130, never a traceback:
+    while it starts (imports, including the command's, see :data:`_PRELOAD`) at once; in
+    a run or a sweep through the command's own handling (finished trials are written);
+    anywhere else through typer, which turns a ``KeyboardInterrupt`` into a silent exit
+    130 that gets the line here.
+    """
+    previous = _start_handler()
+    _preload(sys.argv[1:])
+    _restore_handler(previous)
     try:
         app()
-    except KeyboardInterrupt:  # pragma: no cover - interactive
-        typer.echo("interrupted; finished trials are kept, rerun to resume", err=True)
-        sys.exit(130)
+    except SystemExit as exc:
+        if exc.code != 130:
+            raise
+        if _from_interrupt(exc):
+            typer.echo(_INTERRUPTED, err=True)
+        _exit_interrupted()
+    except KeyboardInterrupt:  # outside typer's own handling (e.g. at its start)
+        typer.echo(_INTERRUPTED, err=True)
+        _exit_interrupted()
