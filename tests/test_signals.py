@@ -259,3 +259,36 @@ def test_workers_ignore_sigint():
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, old)
     assert [d.error for d in done] == [None, None]
+
+
+CANCEL_BIG = """
+import sys, time
+from scararepro.executors import LocalExecutor
+
+def big(i):
+    return b"x" * (8 << 20)  # larger than a pipe buffer: a reply is in flight at any time
+
+if __name__ == "__main__":
+    ex = LocalExecutor(2)
+    t0 = time.monotonic()
+    for done in ex.run(big, range(1000)):
+        if time.monotonic() - t0 > float(sys.argv[1]):
+            break
+    ex.close(cancel=True)
+"""
+
+
+def test_cancel_with_replies_in_flight_exits(tmp_path):
+    # concurrent.futures hung here every time (manager thread in recv of a cut reply)
+    script = tmp_path / "cancel_big.py"
+    script.write_text(CANCEL_BIG, encoding="utf-8")
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    for delay in (0.3, 0.7):
+        p = subprocess.Popen([sys.executable, str(script), str(delay)], env=env)
+        try:
+            assert p.wait(timeout=EXIT_BOUND_S) == 0
+        except subprocess.TimeoutExpired:
+            kids = psutil.Process(p.pid).children(recursive=True)
+            p.kill()
+            kill_all(kids)
+            pytest.fail(f"cancel {delay} s in: no exit within {EXIT_BOUND_S} s")
