@@ -152,6 +152,8 @@ class SerialExecutor:
 PARENT_POLL_S = 0.5
 #: seconds :meth:`LocalExecutor.close` waits for a worker to exit before killing it
 STOP_TIMEOUT_S = 2.0
+#: seconds each step of :meth:`DaskExecutor.close` may take
+DASK_CLOSE_TIMEOUT_S = 5.0
 _PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
 
@@ -445,13 +447,35 @@ class DaskExecutor:
                 yield Done(t, error=_reason(exc))
 
     def close(self, cancel: bool = False) -> None:
-        if cancel and self._futures:
-            self._client.cancel(self._futures)
-        self._futures = []
-        self._client.close()
+        """Cancel (optionally) what is left, close the client and a private cluster.
+
+        Every step is bounded (:data:`DASK_CLOSE_TIMEOUT_S` each), so Ctrl-C ends a Dask
+        sweep within seconds even when the scheduler does not answer.
+
+        Parameters
+        ----------
+        cancel : cancel the tasks not finished yet (else they are only released).
+        """
+        futures, self._futures = self._futures, []
+        if cancel and futures:
+            # Client.cancel waits for the scheduler without a timeout: in a thread
+            t = threading.Thread(
+                target=self._client.cancel, args=(futures,), kwargs={"force": True},
+                name="scararepro-dask-cancel", daemon=True,
+            )  # fmt: skip
+            t.start()
+            t.join(DASK_CLOSE_TIMEOUT_S)
+        del futures
+        try:
+            self._client.close(timeout=DASK_CLOSE_TIMEOUT_S)
+        except Exception:  # a timeout or a lost scheduler: nothing more to do here
+            pass
         if self._cluster is not None:
-            self._cluster.close()
-            self._cluster = None
+            cluster, self._cluster = self._cluster, None
+            try:
+                cluster.close(timeout=DASK_CLOSE_TIMEOUT_S)
+            except Exception:
+                pass
 
 
 def make_executor(kind: str, *, workers: int | None = None, address: str | None = None):
