@@ -209,22 +209,33 @@ def _sleep(s: float) -> float:
     return s
 
 
+def new_children(before: set[int]) -> list:
+    """Child processes of this one not in ``before`` (others: a resource tracker, ...)."""
+    return [q for q in alive(psutil.Process().children()) if q.pid not in before]
+
+
+def child_pids() -> set[int]:
+    return {q.pid for q in psutil.Process().children()}
+
+
 def test_cancel_returns_at_once_and_stops_every_worker():
+    before = child_pids()
     ex = LocalExecutor(2)
     run = ex.run(_sleep, [0.01, 60.0, 60.0, 60.0])
     first = next(run)  # the short task; two long ones are now running
     assert first.value == 0.01
-    workers = psutil.Process().children()
+    workers = new_children(before)
     assert len(workers) == 2
     t0 = time.monotonic()
     ex.close(cancel=True)  # what run_sweep does on Ctrl-C
     assert time.monotonic() - t0 < 2 * STOP_TIMEOUT_S + 1
     assert not wait_gone(workers, 1.0)
     run.close()  # the suspended generator then finishes quietly
-    assert psutil.Process().children() == []
+    assert new_children(before) == []
 
 
 def test_interrupt_inside_run_stops_the_workers():
+    before = child_pids()
     ex = LocalExecutor(2)
     run = ex.run(_sleep, [60.0, 60.0, 60.0])
 
@@ -241,14 +252,15 @@ def test_interrupt_inside_run_stops_the_workers():
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, old)
     assert time.monotonic() - t0 < 1.0 + 2 * STOP_TIMEOUT_S + 1
-    assert psutil.Process().children() == []
+    assert new_children(before) == []
 
 
 def test_workers_ignore_sigint():
+    before = child_pids()
     ex = LocalExecutor(2)
 
     def ctrl_c_to_workers(signum, frame):  # a terminal's Ctrl-C reaches the whole group
-        for q in psutil.Process().children():
+        for q in new_children(before):
             q.send_signal(signal.SIGINT)
 
     old = signal.signal(signal.SIGALRM, ctrl_c_to_workers)
