@@ -18,13 +18,24 @@ from scararepro.storage import _atomic
 #: Resolution of the PNG figures [dots per inch].
 PNG_DPI = 150
 
+#: Size of the report's body text [pt] (report.css); no figure text is smaller.
+BODY_PT = 10.0
+
 #: matplotlib settings that make the figure files byte-deterministic and text searchable.
 RC: dict[str, Any] = {
     "svg.hashsalt": "scararepro",
     "svg.fonttype": "none",
     "pdf.fonttype": 42,
     "font.family": "DejaVu Sans",
-    "font.size": 9.0,
+    # 10 pt, the body text of the report (report.css); every text element of a figure is
+    # at least this size when the figure is shown at its natural size (ticks, legends too)
+    "font.size": BODY_PT,
+    "axes.titlesize": BODY_PT,
+    "axes.labelsize": BODY_PT,
+    "xtick.labelsize": BODY_PT,
+    "ytick.labelsize": BODY_PT,
+    "legend.fontsize": BODY_PT,
+    "figure.titlesize": BODY_PT,
 }
 _META = {
     "svg": {"Date": None, "Creator": f"scararepro {__version__}"},

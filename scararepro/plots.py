@@ -33,6 +33,12 @@ MAX_POINTS = 4000
 HIST_BINS = 60
 #: Half-width of Fig. 2's abscissa, in units of the saturation's argument ``b2 r``.
 SAT_X_RANGE = 4.0
+#: Percentiles [%] of a histogram's samples that bound its x-range (tails counted apart).
+HIST_PERCENTILES = (1.0, 99.0)
+#: Unit of the control actions u: the paper's "normalized command signals" (docs/model.md 2.3).
+U_UNIT = "normalised command"
+#: Unit of the compensation delta_hat (eq. 19), an acceleration-level mismatch (docs/model.md 2.1).
+DELTA_UNIT = "rad/s²"
 
 _RAD_TO = {"rad": 1.0, "deg": 180.0 / np.pi}
 _REF_STYLE = {"color": "black", "linestyle": "--", "linewidth": 1.0}
@@ -134,6 +140,57 @@ def _color(i: int) -> str:
     return f"C{i % 10}"
 
 
+def _legend_below(fig: Figure, axs: Sequence[Axes], ncols: int = 3) -> None:
+    """One figure legend below the axes (outside every data area), from all of ``axs``."""
+    handles, labels = [], []
+    for a in axs:
+        for h, lab in zip(*a.get_legend_handles_labels(), strict=True):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    if handles:
+        fig.legend(handles, labels, loc="outside lower center", ncols=min(ncols, len(labels)),
+                   frameon=False)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class HistRange:
+    """The x-range of one histogram and the samples it leaves out.
+
+    Attributes
+    ----------
+    low, high : bounds of the drawn range, in the data's unit.
+    below, above : samples below ``low`` and above ``high`` (not drawn).
+    n : all samples.
+    """
+
+    low: float
+    high: float
+    below: int
+    above: int
+    n: int
+
+
+def hist_range(x: np.ndarray, percentiles: tuple[float, float] = HIST_PERCENTILES) -> HistRange:
+    """The ``percentiles`` range of the finite samples of ``x``, and the tails outside it.
+
+    A range of zero width (constant data) is widened by 1 % of the value (or by 1).
+
+    >>> r = hist_range(np.r_[np.zeros(98), -50.0, 50.0])
+    >>> (r.below, r.above, r.n)
+    (1, 1, 100)
+    """
+    a = np.asarray(x, dtype=float)
+    a = a[np.isfinite(a)]
+    if a.size == 0:
+        return HistRange(-1.0, 1.0, 0, 0, 0)
+    lo, hi = (float(v) for v in np.percentile(a, percentiles))
+    if hi <= lo:
+        pad = 0.01 * abs(lo) or 1.0
+        lo, hi = lo - pad, hi + pad
+    return HistRange(lo, hi, int((a < lo).sum()), int((a > hi).sum()), int(a.size))
+
+
 def fig_saturations(
     sats: Mapping[str, Callable[[np.ndarray], np.ndarray]], ax=None, x_range: float = SAT_X_RANGE
 ) -> Figure:
@@ -142,17 +199,20 @@ def fig_saturations(
     x = np.linspace(-x_range, x_range, 801)
     for i, (name, fn) in enumerate(sats.items()):
         a.plot(x, fn(x), color=_color(i), label=safe_text(name))
-    a.set_xlabel("x = b2 r")
-    a.set_ylabel("s(x)")
+    a.set_xlabel("x = b2 r [-]")
+    a.set_ylabel("s(x) [-]")
     a.set_title("Saturation functions")
     a.grid(True, alpha=0.3)
-    a.legend(loc="lower right")
+    if ax is None:
+        _legend_below(fig, [a])
+    else:
+        a.legend(loc="lower right")  # the lower right quadrant is empty: s is odd, increasing
     return fig
 
 
 def fig_tip_path(variants: Sequence[Variant], ax=None) -> Figure:
     """Figs. 4, 9: Cartesian tip path ``(x, y)`` [m] of each variant and the reference."""
-    fig, (a,) = _axes(ax, 1, 1, (5.5, 4.5))
+    fig, (a,) = _axes(ax, 1, 1, (5.5, 5.0))
     for i, v in enumerate(variants):
         s = _stride(len(v.series))
         a.plot(v.col("x")[s], v.col("y")[s], color=_color(i), linewidth=1.0, label=v.label)
@@ -165,13 +225,13 @@ def fig_tip_path(variants: Sequence[Variant], ax=None) -> Figure:
     a.set_aspect("equal", adjustable="datalim")
     a.set_title("Tip path")
     a.grid(True, alpha=0.3)
-    a.legend(fontsize="small")
+    _legend_below(fig, [a], ncols=2)
     return fig
 
 
 def fig_joint_tracking(variants: Sequence[Variant], ax=None) -> Figure:
     """Figs. 5, 10: ``q1``, ``q2`` (solid) per variant and the reference (dashed)."""
-    fig, axs = _axes(ax, 2, 1, (6.4, 5.0), sharex=True)
+    fig, axs = _axes(ax, 2, 1, (5.5, 5.0), sharex=True)
     units = variants[0].units if variants else "rad"
     for j, a in enumerate(axs):
         for i, v in enumerate(variants):
@@ -185,13 +245,13 @@ def fig_joint_tracking(variants: Sequence[Variant], ax=None) -> Figure:
         a.set_title(f"Joint q{j + 1}")
         a.grid(True, alpha=0.3)
     axs[-1].set_xlabel("t [s]")
-    axs[0].legend(fontsize="small")
+    _legend_below(fig, axs[:1], ncols=2)
     return fig
 
 
 def fig_error_norm(variants: Sequence[Variant], ax=None) -> Figure:
     """Figs. 6, 11: the error norm ``||e|| = sqrt(e1^2 + e2^2)`` against time, per variant."""
-    fig, (a,) = _axes(ax, 1, 1, (6.4, 3.8))
+    fig, (a,) = _axes(ax, 1, 1, (5.5, 3.8))
     units = variants[0].units if variants else "rad"
     for i, v in enumerate(variants):
         en = np.hypot(v.col("e1"), v.col("e2")) * v.scale
@@ -201,42 +261,64 @@ def fig_error_norm(variants: Sequence[Variant], ax=None) -> Figure:
     a.set_ylabel(f"||e|| [{units}]")
     a.set_title("Error norm")
     a.grid(True, alpha=0.3)
-    a.legend(fontsize="small")
+    _legend_below(fig, [a], ncols=2)
     return fig
 
 
 def fig_control(variant: Variant, ax=None) -> Figure:
     """Figs. 7, 12: control actions ``u1``, ``u2`` and the neural compensation ``delta_hat``.
 
-    One panel per joint: ``u_i`` and, when the series has it, ``delta_hat_i``.
+    One panel per joint: ``u_i`` [:data:`U_UNIT`] on the left axis and, when the series has
+    it, ``delta_hat_i`` [:data:`DELTA_UNIT`] on a twin right axis (the two are different
+    quantities). The legend sits below the panels.
     """
-    fig, axs = _axes(ax, 2, 1, (6.4, 5.0), sharex=True)
+    fig, axs = _axes(ax, 2, 1, (5.5, 5.0), sharex=True)
+    drawn: list[Axes] = []
     for j, a in enumerate(axs):
         i = j + 1
         t, u = decimate(variant.col("t"), variant.col(f"u{i}"))
         a.plot(t, u, color="C0", linewidth=0.8, label=f"u{i}")
+        a.set_ylabel(f"u{i} [{U_UNIT}]", color="C0")
+        drawn.append(a)
         if f"delta_hat{i}" in variant.series:
+            b = a.twinx()
             t, d = decimate(variant.col("t"), variant.col(f"delta_hat{i}"))
-            a.plot(t, d, color="C3", linewidth=1.0, label=f"delta_hat{i}")
-        a.set_ylabel(f"torque {i}")
-        a.set_title(f"Torque {i}: {variant.label}")
+            b.plot(t, d, color="C3", linewidth=1.0, label=f"delta_hat{i}")
+            b.set_ylabel(f"delta_hat{i} [{DELTA_UNIT}]", color="C3")
+            drawn.append(b)
+        a.set_title(f"Joint {i}: {variant.label}")
         a.grid(True, alpha=0.3)
-        a.legend(fontsize="small", loc="upper right")
     axs[-1].set_xlabel("t [s]")
+    _legend_below(fig, drawn, ncols=4)
     return fig
 
 
 def fig_error_hist(variants: Sequence[Variant], ax=None, bins: int = HIST_BINS) -> Figure:
-    """Figs. 8, 13: histograms of ``e1`` and ``e2`` over the whole run, variant x joint grid."""
+    """Figs. 8, 13: histograms of ``e1`` and ``e2`` over the whole run, variant x joint grid.
+
+    Each panel spans the :data:`HIST_PERCENTILES` range of its samples (:func:`hist_range`),
+    so that a large initial error does not squeeze the distribution into one bin; the
+    samples outside are not drawn (:func:`hist_tails` counts them, for the caption).
+    """
     n = max(1, len(variants))
-    fig, axs = _axes(ax, n, 2, (6.4, 1.9 * n + 0.6))
+    fig, axs = _axes(ax, n, 2, (5.5, 2.0 * n + 0.6))
     for r, v in enumerate(variants):
         for j in range(2):
             a = axs[2 * r + j]
             e = v.col(f"e{j + 1}") * v.scale
-            a.hist(e, bins=bins, histtype="stepfilled", color=_color(r), alpha=0.8)
-            a.set_title(f"{v.label}: e{j + 1}", fontsize="small")
+            hr = hist_range(e)
+            a.hist(e, bins=bins, range=(hr.low, hr.high), histtype="stepfilled",
+                   color=_color(r), alpha=0.8)  # fmt: skip
+            a.set_xlim(hr.low, hr.high)
+            a.set_title(f"{v.label}: e{j + 1}")
             a.set_xlabel(f"e{j + 1} [{v.units}]")
-            a.set_ylabel("samples")
+            a.set_ylabel("samples [count]")
             a.grid(True, alpha=0.3)
     return fig
+
+
+def hist_tails(variants: Sequence[Variant]) -> list[tuple[str, str, HistRange]]:
+    """``(trial, "e1" | "e2", range)`` of every panel of :func:`fig_error_hist`."""
+    return [
+        (v.trial, f"e{j}", hist_range(v.col(f"e{j}") * v.scale)) for v in variants for j in (1, 2)
+    ]

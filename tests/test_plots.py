@@ -7,12 +7,16 @@ pyplot), so there is nothing to close.
 
 from __future__ import annotations
 
+import re
+
+import matplotlib
 import numpy as np
 import pandas as pd
 import pytest
 from matplotlib.figure import Figure
+from matplotlib.text import Text
 
-from scararepro import plots
+from scararepro import figures, plots
 from scararepro.saturation import SATURATIONS
 from scararepro.sim import SERIES_COLUMNS
 
@@ -104,10 +108,14 @@ def test_fig_error_norm_is_the_norm_in_the_run_units(variants):
 
 def test_fig_control_u_and_delta_hat_per_joint(variants):
     fig = plots.fig_control(variants[1])
-    assert len(fig.axes) == 2
-    for j, ax in enumerate(fig.axes):
-        assert labels(ax) == [f"u{j + 1}", f"delta_hat{j + 1}"]
+    assert len(fig.axes) == 4  # u1, u2 and a twin axis for delta_hat on each (other unit)
+    for j, ax in enumerate(fig.axes[:2]):
+        assert labels(ax) == [f"u{j + 1}"]
+        assert ax.get_ylabel() == f"u{j + 1} [{plots.U_UNIT}]"
         assert "grnn_smc" in ax.get_title()
+    for j, ax in enumerate(fig.axes[2:]):
+        assert labels(ax) == [f"delta_hat{j + 1}"]
+        assert ax.get_ylabel() == f"delta_hat{j + 1} [{plots.DELTA_UNIT}]"
     # a log without an observer has no delta_hat: only u is drawn
     no_dh = variants[0].series.drop(columns=["delta_hat1", "delta_hat2"])
     fig = plots.fig_control(plots.Variant("log", no_dh, source="log"))
@@ -124,10 +132,12 @@ def test_fig_error_hist_grid_variant_by_joint_counts_every_sample(variants):
             assert len(ax.patches) == 1  # one stepfilled histogram
             assert ax.get_title() == f"{v.label}: e{j + 1}"
             assert ax.get_xlabel() == f"e{j + 1} [deg]"
-            # the histogram's extent is the data's range, in degrees
+            # the histogram's extent is the 1-99 % range of the data, in degrees
             xs = ax.patches[0].get_path().vertices[:, 0]
             e = v.series[f"e{j + 1}"] * DEG
-            np.testing.assert_allclose([xs.min(), xs.max()], [e.min(), e.max()], rtol=1e-12)
+            lo, hi = np.percentile(e, plots.HIST_PERCENTILES)
+            np.testing.assert_allclose([xs.min(), xs.max()], [lo, hi], rtol=1e-12)
+            assert ax.get_xlim() == pytest.approx((lo, hi))
 
 
 def test_plot_functions_draw_on_given_axes(variants):
@@ -146,7 +156,7 @@ def test_labels_are_drawn_literally():
     assert not plots.safe_text("_hidden").startswith("_")  # legend would skip it
     v = plots.Variant("_x$", series(), source="log")
     fig = plots.fig_error_norm([v])
-    leg = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    leg = [t.get_text() for t in fig.legends[0].get_texts()]
     assert leg == [v.label]
 
 
@@ -161,3 +171,68 @@ def test_decimate_keeps_extremes_and_order():
     t2, y2 = plots.decimate(t[:50], y[:50], 1000)
     np.testing.assert_array_equal(t2, t[:50])
     np.testing.assert_array_equal(y2, y[:50])
+
+
+# ------------------------------------------------------------------ readability (issue 12)
+def all_figures(variants) -> dict[str, Figure]:
+    return {
+        "fig02": plots.fig_saturations(SATURATIONS),
+        "tip": plots.fig_tip_path(variants),
+        "joints": plots.fig_joint_tracking(variants),
+        "norm": plots.fig_error_norm(variants),
+        "control": plots.fig_control(variants[1]),
+        "hist": plots.fig_error_hist(variants),
+    }
+
+
+def test_legends_are_outside_every_data_area(variants):
+    """No legend box overlaps an Axes box, so no legend can hide a line (Figs. 5, 7, 12)."""
+    with matplotlib.rc_context(figures.RC):
+        for name, fig in all_figures(variants).items():
+            fig.draw_without_rendering()  # constrained layout places the outside legends
+            legends = [*fig.legends, *(a.get_legend() for a in fig.axes if a.get_legend())]
+            for leg in legends:
+                lb = leg.get_window_extent()
+                for a in fig.axes:
+                    ab = a.get_window_extent()
+                    assert not lb.overlaps(ab), f"{name}: legend over the data of {a.get_title()}"
+
+
+def test_every_axis_has_a_unit(variants):
+    """Each drawn axis label ends in [unit]; '[-]' marks a unit-free quantity."""
+    for name, fig in all_figures(variants).items():
+        for a in fig.axes:
+            for label in (a.get_xlabel(), a.get_ylabel()):
+                if label:
+                    assert re.search(r"\[[^\]]+\]$", label), f"{name}: {label!r} has no unit"
+            assert a.get_ylabel(), f"{name}: an axis without a label"
+        assert fig.axes[-1].get_xlabel() or name == "control"
+
+
+def test_figure_text_is_at_least_the_body_size(variants):
+    """Every text of every figure is >= the report's 10 pt body text at natural size."""
+    with matplotlib.rc_context(figures.RC):
+        for name, fig in all_figures(variants).items():
+            fig.draw_without_rendering()
+            sizes = [t.get_fontsize() for t in fig.findobj(Text) if t.get_text().strip()]
+            assert sizes and min(sizes) >= figures.BODY_PT, (name, min(sizes))
+
+
+def test_histogram_range_is_robust_to_the_initial_transient():
+    """A large initial error must not squeeze the distribution into one or two bins."""
+    t = np.linspace(0.0, 10.0, 10_001)
+    s = series(n=t.size, T=10.0)
+    # 0.5 rad at the start, decaying within 0.6 % of the run, then an 0.002 rad oscillation
+    s["e1"] = 0.5 * np.exp(-t / 0.01) + 0.002 * np.sin(7 * t)
+    fig = plots.fig_error_hist([plots.Variant("v", s)])
+    ax = fig.axes[0]
+    heights = np.asarray(np.histogram(s["e1"] * DEG, bins=plots.HIST_BINS,
+                                      range=ax.get_xlim())[0])  # fmt: skip
+    assert (heights > 0).sum() > plots.HIST_BINS // 2  # most bins hold samples
+    assert heights.max() < 0.2 * heights.sum()
+    r = plots.hist_range(s["e1"].to_numpy() * DEG)
+    assert r.low == pytest.approx(ax.get_xlim()[0]) and r.high == pytest.approx(ax.get_xlim()[1])
+    # the tails are counted: 1 % on each side (to within one sample of the percentile rule)
+    assert abs(r.below - 0.01 * r.n) <= 1 and abs(r.above - 0.01 * r.n) <= 1
+    tails = plots.hist_tails([plots.Variant("v", s)])
+    assert [(trial, e) for trial, e, _ in tails] == [("v", "e1"), ("v", "e2")]
