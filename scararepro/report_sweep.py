@@ -6,9 +6,10 @@ inline SVG figures (also written to ``fig_dir`` as SVG / PNG / PDF).
 
 For each sweep:
 
-* per variant (and non-numeric swept value): n, ok / diverged / error, mean IAE [95% CI];
-* IAE against every numeric swept key (mean and 95 % t-band over the other keys and the
-  replicates), one line per variant;
+* per variant (and non-numeric swept value): n, ok / diverged / error, mean IAE with its
+  95 % bootstrap percentile interval (never below 0, as IAE);
+* IAE against every numeric swept key (mean and 95 % bootstrap band over the other keys
+  and the replicates), one line per variant;
 * **saturation comparison** when ``saturation`` varies, and **controller comparison** when
   ``controller`` varies: per level the mean IAE with its CI; every pair compared on the
   same seeds (and the same value of every other swept key) with the paired t-test and the
@@ -32,7 +33,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from scararepro.stats import EQUIVALENCE_ALPHA, EQUIVALENCE_MARGIN, mean_ci, pairwise
+from scararepro.stats import (
+    BOOTSTRAP_METHOD,
+    EQUIVALENCE_ALPHA,
+    EQUIVALENCE_MARGIN,
+    bootstrap_mean_ci,
+    pairwise,
+)
 
 #: Metric compared in the sections (eq. 48).
 METRIC = "IAE"
@@ -44,6 +51,31 @@ ALPHA = 0.05
 MAX_FIGURES = 6
 #: Swept keys shown in the controller section's sensitivity plot.
 ADAPTATION_GAINS = ("controller.gains.b3", "controller.gains.b4")
+#: Units of the numeric swept keys drawn on an axis (docs/model.md); others say where to look.
+SWEPT_UNITS = {
+    "plant.payload.mass": "kg",
+    "plant.noise.q_std": "rad",
+    "plant.noise.dq_std": "rad/s",
+    "plant.quantisation.q_step": "rad",
+    "plant.quantisation.dq_step": "rad/s",
+    "faults.rate": "per sample",
+    "faults.hold_samples": "samples",
+    "controller.gains.b2": "s/rad",
+    "timing.T": "s",
+    "timing.Ts": "s",
+}
+#: Interval drawn and tabulated for the mean IAE (never below 0; scararepro.stats).
+CI_TEXT = f"95 % {BOOTSTRAP_METHOD}"
+
+
+def axis_label(key: str) -> str:
+    """Axis label of a swept key with its unit.
+
+    >>> axis_label("plant.payload.mass"), axis_label("controller.gains.b3")
+    ('plant.payload.mass [kg]', 'controller.gains.b3 [config units, docs/model.md]')
+    """
+    return f"{key} [{SWEPT_UNITS.get(key, 'config units, docs/model.md')}]"
+
 
 RULE = (
     f"Rule for \u201csimilar accuracy\u201d: on the same seeds, the per-pair relative "
@@ -84,7 +116,10 @@ def _peq(p: float) -> str:
 def _table(head: Sequence[str], rows: Sequence[Sequence[str]], cls: str = "sweep") -> str:
     th = "".join(f"<th>{_e(h)}</th>" for h in head)
     body = "".join("<tr>" + "".join(f"<td>{_e(c)}</td>" for c in r) + "</tr>" for r in rows)
-    return f'<table class="{cls}"><thead><tr>{th}</tr></thead><tbody>{body}</tbody></table>'
+    return (
+        f'<div class="wide"><table class="{cls}"><thead><tr>{th}</tr></thead>'
+        f"<tbody>{body}</tbody></table></div>"
+    )
 
 
 def _slug(s: str) -> str:
@@ -140,16 +175,16 @@ def _label(vals) -> str:
 
 # --------------------------------------------------------------------------- figures
 def _band_figure(df: pd.DataFrame, x: str, labels: Sequence[str], title: str):
-    """Mean IAE and its 95 % t-band against ``x``, one line per label group."""
+    """Mean IAE and its 95 % bootstrap band against ``x``, one line per label group."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(5.2, 3.2), layout="constrained")
+    fig = Figure(figsize=(5.5, 3.8), layout="constrained")
     ax = fig.add_subplot()
     ok = df[df["status"] == "ok"]
     for lab, g in ok.groupby(list(labels), sort=True):
         xs, m, lo, hi = [], [], [], []
         for xv, gg in g.groupby(x, sort=True):
-            ci = mean_ci(gg[METRIC].to_numpy(float))
+            ci = bootstrap_mean_ci(gg[METRIC].to_numpy(float))
             xs.append(float(xv))  # type: ignore[arg-type]
             m.append(ci.mean)
             lo.append(ci.low if np.isfinite(ci.low) else ci.mean)
@@ -160,12 +195,14 @@ def _band_figure(df: pd.DataFrame, x: str, labels: Sequence[str], title: str):
     if len(vals) and vals.min() > 0 and vals.max() / vals.min() >= 20:
         ax.set_xscale("log")
     unit = df["units"].dropna().iloc[0] if df["units"].notna().any() else ""
-    ax.set_xlabel(x)
+    ax.set_xlabel(axis_label(x))
     ax.set_ylabel(f"{METRIC} [{unit}\u00b7s]")
-    ax.set_title(title, fontsize=9)
+    ax.set_title(title)
     ax.grid(True, alpha=0.3)
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize=7)
+    handles, labs = ax.get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labs, loc="outside lower center", ncols=min(3, len(labs)),
+                   frameon=False)  # fmt: skip
     return fig
 
 
@@ -202,6 +239,37 @@ def _ranges(values: Sequence[float], ok: Sequence[bool]) -> str:
     return f"only at {txt} (of {_num(pairs[0][0])} to {_num(pairs[-1][0])})"
 
 
+def similarity_sentence(c, per: Sequence[tuple[str, Sequence[float], Sequence[bool]]]) -> str:
+    """The "similar accuracy" sentence of one pair, computed from the pooled and per-value tests.
+
+    ``c`` is a :class:`scararepro.stats.Comparison` pooled over the sweep; ``per`` holds,
+    for each numeric condition key, its values and whether the rule holds at each. The
+    sentence says "over the whole sweep" only when the rule holds pooled and at every value
+    of every key; otherwise it names where it holds.
+    """
+    t = c.test
+    nums = (
+        f"relative difference {_pct(t.rel_mean)} [{_pct(t.rel_low)}, {_pct(t.rel_high)}], "
+        f"TOST {_peq(t.p_tost)}, n = {t.n} pairs"
+    )
+    everywhere = all(all(oks) for _, _, oks in per)
+    nowhere = not any(any(oks) for _, _, oks in per)
+    where = "; ".join(f"over {k} it holds {_ranges(vals, oks)}" for k, vals, oks in per)
+    if t.equivalent and everywhere:
+        head = f"similar accuracy holds over the whole sweep ({nums})"
+        tail = f" and at every value of each swept key ({where})" if per else ""
+    elif t.equivalent:
+        head = f"similar accuracy holds pooled over the sweep ({nums}), but not at every value"
+        tail = f": {where}"
+    elif per and not nowhere:
+        head = f"similar accuracy is not shown over the whole sweep ({nums})"
+        tail = f"; per value: {where}"
+    else:
+        head = f"similar accuracy is not shown over the whole sweep ({nums})"
+        tail = f", nor at any single value ({where})" if per else ""
+    return f"{c.b} vs {c.a}: {head}{tail}"
+
+
 def _comparison(
     df: pd.DataFrame, factor: str, swept: Sequence[str], title: str, claim: str
 ) -> tuple[str, list]:
@@ -229,7 +297,7 @@ def _comparison(
     for lev in levels:
         g = df[df[factor] == lev]
         v = ok.loc[ok[factor] == lev, METRIC].to_numpy(float)
-        ci = mean_ci(v)
+        ci = bootstrap_mean_ci(v)
         rows.append([
             str(lev), str(len(g)), str(int((g["status"] == "diverged").sum())),
             str(int((g["status"] == "error").sum())),
@@ -237,8 +305,8 @@ def _comparison(
         ])  # fmt: skip
     parts = [f"<h4>{_e(title)}</h4>"]
     parts.append(
-        _table([factor, "trials", "diverged", "error", f"mean {METRIC} [95% CI] ({unit}\u00b7s)"],
-               rows)
+        _table([factor, "trials", "diverged", "error",
+                f"mean {METRIC} [95% bootstrap CI] ({unit}\u00b7s)"], rows)
     )  # fmt: skip
     comps = pairwise(ok, factor, METRIC, pair_on) if len(levels) >= 2 else []
     n_rep = df.groupby(factor)["seed"].nunique().min() if len(df) else 0
@@ -254,7 +322,7 @@ def _comparison(
     if comps:
         parts.append(
             _table(
-                ["pair (y vs x)", "pairs", "rel. diff y/x\u22121 [95% CI]", "d_z", "p (t)",
+                ["pair (y vs x)", "pairs", "rel. diff y/x\u22121 [95% t-CI]", "d_z", "p (t)",
                  "p (t, Holm)", "p (Wilcoxon)", "p (W, Holm)", "p (TOST \u00b15%)", "similar"],
                 prow,
             )
@@ -269,7 +337,7 @@ def _comparison(
     if len(levels) < 2 or not comps:
         sent.append(f"No comparison: {factor} does not vary, or no complete pairs.")
     else:
-        means = {str(lev): mean_ci(ok.loc[ok[factor] == lev, METRIC].to_numpy(float)).mean
+        means = {str(lev): float(ok.loc[ok[factor] == lev, METRIC].to_numpy(float).mean())
                  for lev in levels}  # fmt: skip
         best = min(means, key=lambda k: means[k])
         worst = max(means, key=lambda k: means[k])
@@ -279,18 +347,12 @@ def _comparison(
         )
         for c in comps:
             t = c.test
-            verdict = "similar accuracy holds" if t.equivalent else "similar accuracy is not shown"
             beyond = (
                 f"the difference is beyond noise (Holm {_peq(c.p_t_holm)})"
                 if c.p_t_holm < ALPHA
                 else f"the difference is not beyond noise (Holm {_peq(c.p_t_holm)})"
             )
-            s = (
-                f"{c.b} vs {c.a}: {verdict} over the whole sweep (relative difference "
-                f"{_pct(t.rel_mean)} [{_pct(t.rel_low)}, {_pct(t.rel_high)}], TOST "
-                f"{_peq(t.p_tost)}, n = {t.n} pairs); {beyond}, d_z = {_num(t.d_z, 3)}."
-            )
-            per = []
+            per: list[tuple[str, list[float], list[bool]]] = []
             for k in conds:
                 if not pd.api.types.is_numeric_dtype(df[k]):
                     continue
@@ -302,9 +364,8 @@ def _comparison(
                         vals.append(float(v))  # type: ignore[arg-type]
                         oks.append(sub[0].test.equivalent)
                 if vals:
-                    per.append(f"over {k} it holds {_ranges(vals, oks)}")
-            if per:
-                s += " Per value: " + "; ".join(per) + "."
+                    per.append((k, vals, oks))
+            s = similarity_sentence(c, per) + f"; {beyond}, d_z = {_num(t.d_z, 3)}."
             sent.append(s)
         if n_rep < MIN_REPLICATES:
             sent.append(
@@ -375,22 +436,34 @@ def render(runs_dir: Path, fig_dir: Path) -> str:
             ok = df[df["status"] == "ok"]
             rows = []
             for lab, g in df.groupby(labels, sort=True):
-                ci = mean_ci(ok.loc[g.index.intersection(ok.index), METRIC].to_numpy(float))
+                ci = bootstrap_mean_ci(
+                    ok.loc[g.index.intersection(ok.index), METRIC].to_numpy(float)
+                )
                 rows.append([
                     _label(lab), str(len(g)), str(int((g["status"] == "ok").sum())),
                     str(int((g["status"] == "diverged").sum())),
                     f"{_num(ci.mean)} [{_num(ci.low)}, {_num(ci.high)}]",
                 ])  # fmt: skip
             out.append(
-                _table([" / ".join(labels), "trials", "ok", "diverged", f"{METRIC} [95% CI]"], rows)
+                _table(
+                    [
+                        " / ".join(labels),
+                        "trials",
+                        "ok",
+                        "diverged",
+                        f"{METRIC} [95% bootstrap CI]",
+                    ],
+                    rows,
+                )
             )
             numeric = _numeric(df, swept)
             for i, x in enumerate([k for k in numeric if k not in ADAPTATION_GAINS][:MAX_FIGURES]):
                 fig = _band_figure(df, x, labels, f"{name}: {METRIC} vs {x}")
                 out.append(_figure_html(
                     fig, fig_dir, f"{sid}-{i + 1}",
-                    f"{name}: mean {METRIC} with its 95% t-band against {x}, per "
-                    f"{' / '.join(labels)} (over replicates and the other swept keys).",
+                    f"{name}: mean {METRIC} against {x}, per {' / '.join(labels)} (over "
+                    f"replicates and the other swept keys); band: the {CI_TEXT}, which "
+                    f"stays within the samples' range (IAE >= 0).",
                 ))  # fmt: skip
             if df["saturation"].nunique() > 1:
                 html_s, _ = _comparison(
@@ -429,7 +502,7 @@ def render(runs_dir: Path, fig_dir: Path) -> str:
                 fig = _band_figure(df, x, labels, f"{name}: sensitivity of {METRIC} to {x}")
                 out.append(_figure_html(
                     fig, fig_dir, f"{sid}-gain{j + 1}",
-                    f"{name}: sensitivity of {METRIC} to the adaptation gain {x} (mean, 95% "
-                    "t-band), per variant.",
+                    f"{name}: sensitivity of {METRIC} to the adaptation gain {x} (mean; "
+                    f"band: the {CI_TEXT}), per variant.",
                 ))  # fmt: skip
     return "\n".join(out)

@@ -64,6 +64,44 @@ def mean_ci(x: Sequence[float] | np.ndarray, level: float = 0.95) -> MeanCI:
     return MeanCI(m, m - h, m + h, n, sd, level)
 
 
+#: Resamples of :func:`bootstrap_mean_ci` and the seed of its generator (deterministic).
+BOOTSTRAP_RESAMPLES = 2000
+BOOTSTRAP_SEED = 0
+#: How :func:`bootstrap_mean_ci` is named in captions.
+BOOTSTRAP_METHOD = (
+    f"bootstrap percentile interval of the mean ({BOOTSTRAP_RESAMPLES} resamples, "
+    f"seed {BOOTSTRAP_SEED})"
+)
+
+
+def bootstrap_mean_ci(
+    x: Sequence[float] | np.ndarray,
+    level: float = 0.95,
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    seed: int = BOOTSTRAP_SEED,
+) -> MeanCI:
+    """Mean of ``x`` and its bootstrap percentile interval (``nan`` bounds if n < 2).
+
+    The bounds are quantiles of means of resamples of ``x``, so they lie within
+    ``[min(x), max(x)]``: an interval for a quantity that cannot be negative (IAE, ITAE)
+    never goes below 0, unlike the t-interval of :func:`mean_ci`. Deterministic: the
+    generator is seeded with ``seed``.
+
+    >>> ci = bootstrap_mean_ci([0.1, 0.2, 0.1, 40.0])
+    >>> bool(0.0 <= ci.low <= ci.mean <= ci.high <= 40.0)
+    True
+    """
+    a = np.asarray(x, dtype=float)
+    n = int(a.size)
+    t = mean_ci(a, level)
+    if n < 2:
+        return t
+    rng = np.random.default_rng(seed)
+    means = a[rng.integers(0, n, size=(resamples, n))].mean(axis=1)
+    lo, hi = np.quantile(means, [0.5 - level / 2.0, 0.5 + level / 2.0])
+    return MeanCI(t.mean, float(lo), float(hi), n, t.sd, level)
+
+
 def cohen_dz(d: Sequence[float] | np.ndarray) -> float:
     """Cohen's ``d_z = mean(d) / sd(d)`` of paired differences (``nan`` if sd = 0 or n < 2)."""
     a = np.asarray(d, dtype=float)

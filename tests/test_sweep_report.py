@@ -78,9 +78,7 @@ def test_similarity_range_over_b2(tmp_path):
     # tanh is +1 % at b2 = 2 and +8 % at b2 = 5: similar only at b2 = 2
     fake_sweep(tmp_path / "runs", tanh_factor=lambda b: 1.01 if b == 2.0 else 1.08)
     text = " ".join(sentences(render(tmp_path / "runs", tmp_path / "fig")))
-    m = re.search(
-        r"tanh vs sin_atan: .*?Per value: over controller.gains.b2 it holds ([^.;]*)", text
-    )
+    m = re.search(r"tanh vs sin_atan: .*?value: over controller.gains.b2 it holds ([^.;]*)", text)
     assert m and m.group(1).startswith("only at 2 (of 2 to 5"), text
 
 
@@ -102,7 +100,7 @@ def test_band_figure_has_one_line_per_variant(tmp_path):
     fig = _band_figure(df, "controller.gains.b2", ["variant", "saturation.kind"], "t")
     ax = fig.axes[0]
     assert len(ax.lines) == 3 and len(ax.collections) == 3  # mean lines + CI bands
-    assert ax.get_xlabel() == "controller.gains.b2" and ax.get_ylabel().startswith("IAE")
+    assert ax.get_xlabel() == "controller.gains.b2 [s/rad]" and ax.get_ylabel().startswith("IAE")
 
 
 def test_no_sweeps_and_other_experiments_are_ignored(tmp_path):
