@@ -102,10 +102,13 @@ def verdict_table1_order(metrics: Mapping[str, Mapping[str, Any]], claim: str = 
                        note=f"trials not in our results: {', '.join(absent)}")  # fmt: skip
     iae = {k: effective_iae(metrics[k]) for k in need}
     g, mlp, n = iae["grnn_smc"], iae["mlp_smc"], iae["nonadaptive_smc"]
+    largest, smallest = n > g and n > mlp, g < n and g < mlp
     checks = (
-        Check("nonadaptive_smc has the largest IAE", n > g and n > mlp),
-        Check("grnn_smc has the smallest IAE", g < n and g < mlp),
-    )
+        Check(f"nonadaptive_smc {'has' if largest else 'does not have'} the largest IAE "
+              f"({_fmt(n)}; grnn_smc {_fmt(g)}, mlp_smc {_fmt(mlp)})", largest),
+        Check(f"grnn_smc {'has' if smallest else 'does not have'} the smallest IAE "
+              f"({_fmt(g)}; nonadaptive_smc {_fmt(n)}, mlp_smc {_fmt(mlp)})", smallest),
+    )  # fmt: skip
     order = " < ".join(sorted(need, key=lambda k: iae[k]))
     numbers = tuple((f"IAE {k}", _fmt(iae[k])) for k in need) + (
         ("our order (low to high)", order),
@@ -144,10 +147,14 @@ def verdict_table2_similar(
         if all(math.isfinite(iae[k]) for k in ("tanh", "sin_atan"))
         else math.inf
     )
+    similar = d < threshold
+    sat_largest = iae["sat"] > iae["tanh"] and iae["sat"] > iae["sin_atan"]
     checks = (
-        Check(f"tanh and sin_atan similar (relative difference {_fmt(d)} < {threshold:g})",
-              d < threshold),
-        Check("sat has the largest IAE", iae["sat"] > iae["tanh"] and iae["sat"] > iae["sin_atan"]),
+        Check(f"tanh and sin_atan {'similar' if similar else 'not similar'} (relative difference "
+              f"{_fmt(d)} {'<' if similar else '>='} {threshold:g})", similar),
+        Check(f"sat {'has' if sat_largest else 'does not have'} the largest IAE "
+              f"({_fmt(iae['sat'])}; tanh {_fmt(iae['tanh'])}, "
+              f"sin_atan {_fmt(iae['sin_atan'])})", sat_largest),
     )  # fmt: skip
     between = min(iae["tanh"], iae["sat"]) <= iae["sin_atan"] <= max(iae["tanh"], iae["sat"])
     numbers = tuple((f"IAE {k}", _fmt(iae[k])) for k in need) + (
@@ -184,8 +191,10 @@ def verdict_chattering(
                 continue
             v = float(v)
             numbers.append((f"{label} u{i} chatter %", _fmt(v)))
+            inside = lo <= v <= hi
+            where = "within" if inside else "outside"
             checks.append(
-                Check(f"{label}: u{i} chatter {v:.3g} % within [{lo:g}, {hi:g}] %", lo <= v <= hi)
+                Check(f"{label}: u{i} chatter {v:.3g} % {where} [{lo:g}, {hi:g}] %", inside)
             )
     note = "" if checks else "no GRNN-SMC trial with status ok in our results"
     return Verdict("chattering", claim, combine(checks), rule, tuple(checks), tuple(numbers), note)
