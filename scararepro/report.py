@@ -8,6 +8,11 @@ claims and audits the printed paper (:mod:`scararepro.claims`). Output under ``O
     report.pdf               the same content, rendered by WeasyPrint
     figures/figNN.{svg,png,pdf}
     tables/tableN.{csv,md,tex}
+    report-manifest.json     every file above with its SHA-256, written last
+
+A build first removes what an earlier build left (its HTML, PDF, figures, tables and
+manifest), so the folder holds only this build's files; ``check_report`` verifies that
+against the manifest.
 
 Figure files are byte-deterministic (fixed SVG hash salt, no dates in the metadata) and
 the HTML holds no timestamp, so two builds from the same results are identical.
@@ -29,7 +34,14 @@ import pandas as pd
 from markupsafe import Markup
 
 from scararepro import __version__, claims
-from scararepro.check_report import FIGURES, HTML, PDF
+from scararepro.check_report import (
+    FIGURES,
+    HTML,
+    MANIFEST,
+    PDF,
+    clean_report_dir,
+    manifest_bytes,
+)
 from scararepro.figures import RC, FigureOut, inline_svg, save_figure, write_bytes
 from scararepro.reference import load_reference, reference_row, repo_root
 from scararepro.storage import (
@@ -443,6 +455,23 @@ def control_trial(spec: PaperExperiment, exp: ExperimentData) -> TrialData | Non
     return t or (exp.trials[0] if exp.trials else None)
 
 
+def hist_tail_text(variants) -> str:
+    """Caption text of the histograms: the x-range rule and the samples left out per panel."""
+    from scararepro import plots
+
+    lo, hi = plots.HIST_PERCENTILES
+    tails = "; ".join(
+        f"{trial} {e}: {r.below} below, {r.above} above"
+        for trial, e, r in plots.hist_tails(variants)
+    )
+    n = sorted({r.n for _, _, r in plots.hist_tails(variants)})
+    return (
+        f"Each panel's x-range is the {lo:g}th to {hi:g}th percentile of its samples, so the "
+        f"initial transient does not squeeze the distribution into a few bins; samples outside "
+        f"it are not drawn ({tails}; of {', '.join(map(str, n))} samples per panel)."
+    )
+
+
 def experiment_figures(
     spec: PaperExperiment, exp: ExperimentData, fig_dir: Path
 ) -> list[FigureOut]:
@@ -477,7 +506,7 @@ def experiment_figures(
          f"{ctl.metrics.get('saturation', '?')}). {deci}", [f"{exp.name}/{ctl.name}"]),
         (f_hist, "Error distributions", plots.fig_error_hist(variants),
          f"Histograms of e1 (left) and e2 (right) [{u}] over all samples, one row per "
-         f"variant ({plots.HIST_BINS} bins).", all_src),
+         f"variant ({plots.HIST_BINS} bins). {hist_tail_text(variants)}", all_src),
     ]  # fmt: skip
     out = []
     for fid, title, fig, caption, src in items:
@@ -582,6 +611,7 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
     ref = load_reference()
     paper, other = load_results(runs_dir)
     fig_dir, tab_dir = out_dir / "figures", out_dir / "tables"
+    clean_report_dir(out_dir)
     fig_dir.mkdir(parents=True, exist_ok=True)
     tab_dir.mkdir(parents=True, exist_ok=True)
 
@@ -651,8 +681,11 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
     )
     index = out_dir / HTML
     write_bytes(index, html.encode("utf-8"))
-    if pdf:
-        write_pdf(html, out_dir / PDF, base_url=out_dir)
+    try:
+        if pdf:
+            write_pdf(html, out_dir / PDF, base_url=out_dir)
+    finally:  # also without the PDF: the manifest lists what this build did write
+        write_bytes(out_dir / MANIFEST, manifest_bytes(out_dir, f"scararepro {__version__}"))
     return index
 
 
