@@ -79,7 +79,7 @@ def metrics(runs: Path, exp: str, trial: str) -> dict:
 
 
 class Doc(HTMLParser):
-    """Collects element ids, start tags, and the cell text of every table by its div id."""
+    """Collects element ids, start tags, and the cell text of every table by its figure id."""
 
     def __init__(self) -> None:
         super().__init__(convert_charrefs=True)
@@ -96,7 +96,7 @@ class Doc(HTMLParser):
         self.tags.append(tag)
         if "id" in a:
             self.ids.add(a["id"])
-        if tag == "div" and a.get("id", "").startswith("table"):
+        if tag in ("div", "figure") and a.get("id", "").startswith("table"):
             self._div = a["id"]
             self.tables[self._div] = []
         if tag == "figure":
