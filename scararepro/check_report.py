@@ -93,16 +93,12 @@ def clean_report_dir(report_dir: Path) -> list[str]:
     report_dir = Path(report_dir)
     if not report_dir.is_dir():
         return []
-    victims = {HTML, PDF, MANIFEST}
+    victims = {MANIFEST, *build_files(report_dir)}
     try:
         old = json.loads((report_dir / MANIFEST).read_text(encoding="utf-8"))
         victims |= {str(k) for k in old.get("files", {})}
     except (OSError, ValueError, AttributeError):
         pass
-    for sub, exts in BUILD_DIRS.items():
-        d = report_dir / sub
-        if d.is_dir():
-            victims |= {f"{sub}/{p.name}" for p in d.iterdir() if p.suffix[1:] in exts}
     removed = []
     for rel in sorted(victims):
         p = report_dir / rel
@@ -113,15 +109,29 @@ def clean_report_dir(report_dir: Path) -> list[str]:
     return removed
 
 
-def manifest_bytes(report_dir: Path, generator: str) -> bytes:
-    """The manifest of the files now under ``report_dir``: path -> SHA-256 and size.
+def build_files(report_dir: Path) -> list[str]:
+    """The files a build writes that are now under ``report_dir``: the HTML, the PDF, and
+    the figure and table files (by extension) of :data:`BUILD_DIRS`. Nothing else."""
+    report_dir = Path(report_dir)
+    out = [rel for rel in (HTML, PDF) if (report_dir / rel).is_file()]
+    for sub, exts in BUILD_DIRS.items():
+        d = report_dir / sub
+        if d.is_dir():
+            out += sorted(f"{sub}/{p.name}" for p in d.iterdir() if p.suffix[1:] in exts)
+    return out
 
-    Deterministic (sorted keys, no dates), so two builds of the same results are identical.
+
+def manifest_bytes(report_dir: Path, generator: str) -> bytes:
+    """The manifest of the build's files (:func:`build_files`): path -> SHA-256 and size.
+
+    Called by ``scararepro report`` after every other file is written, on a folder that
+    :func:`clean_report_dir` emptied of earlier builds. Deterministic (sorted keys, no
+    dates), so two builds of the same results are identical.
     """
     report_dir = Path(report_dir)
     files = {
         rel: {"sha256": _sha256(report_dir / rel), "bytes": (report_dir / rel).stat().st_size}
-        for rel in report_files(report_dir)
+        for rel in build_files(report_dir)
     }
     doc = {"generator": generator, "files": files}
     return (json.dumps(doc, indent=1, sort_keys=True) + "\n").encode("utf-8")

@@ -35,6 +35,9 @@ HIST_BINS = 60
 SAT_X_RANGE = 4.0
 #: Percentiles [%] of a histogram's samples that bound its x-range (tails counted apart).
 HIST_PERCENTILES = (1.0, 99.0)
+#: The range is narrowed further to Tukey's far-out fences, quartiles -+ this many IQRs:
+#: an initial transient longer than 1 % of the run would otherwise still set the range.
+HIST_FENCE_IQR = 3.0
 #: Unit of the control actions u: the paper's "normalized command signals" (docs/model.md 2.3).
 U_UNIT = "normalised command"
 #: Unit of the compensation delta_hat (eq. 19), an acceleration-level mismatch (docs/model.md 2.1).
@@ -171,12 +174,18 @@ class HistRange:
     n: int
 
 
-def hist_range(x: np.ndarray, percentiles: tuple[float, float] = HIST_PERCENTILES) -> HistRange:
-    """The ``percentiles`` range of the finite samples of ``x``, and the tails outside it.
+def hist_range(
+    x: np.ndarray,
+    percentiles: tuple[float, float] = HIST_PERCENTILES,
+    fence_iqr: float = HIST_FENCE_IQR,
+) -> HistRange:
+    """A robust x-range of the finite samples of ``x``, and the tails outside it.
 
-    A range of zero width (constant data) is widened by 1 % of the value (or by 1).
+    The ``percentiles`` range, narrowed to ``[Q1 - k IQR, Q3 + k IQR]`` (``k = fence_iqr``)
+    when the interquartile range is positive. A range of zero width (constant data) is
+    widened by 1 % of the value (or by 1).
 
-    >>> r = hist_range(np.r_[np.zeros(98), -50.0, 50.0])
+    >>> r = hist_range(np.r_[np.linspace(-1, 1, 98), -50.0, 50.0])
     >>> (r.below, r.above, r.n)
     (1, 1, 100)
     """
@@ -185,6 +194,10 @@ def hist_range(x: np.ndarray, percentiles: tuple[float, float] = HIST_PERCENTILE
     if a.size == 0:
         return HistRange(-1.0, 1.0, 0, 0, 0)
     lo, hi = (float(v) for v in np.percentile(a, percentiles))
+    q1, q3 = (float(v) for v in np.percentile(a, (25.0, 75.0)))
+    if q3 > q1:
+        lo = max(lo, q1 - fence_iqr * (q3 - q1))
+        hi = min(hi, q3 + fence_iqr * (q3 - q1))
     if hi <= lo:
         pad = 0.01 * abs(lo) or 1.0
         lo, hi = lo - pad, hi + pad
@@ -277,26 +290,27 @@ def fig_control(variant: Variant, ax=None) -> Figure:
     for j, a in enumerate(axs):
         i = j + 1
         t, u = decimate(variant.col("t"), variant.col(f"u{i}"))
-        a.plot(t, u, color="C0", linewidth=0.8, label=f"u{i}")
+        a.plot(t, u, color="C0", linewidth=0.8, label="u_i (left axis)")
         a.set_ylabel(f"u{i} [{U_UNIT}]", color="C0")
         drawn.append(a)
         if f"delta_hat{i}" in variant.series:
             b = a.twinx()
             t, d = decimate(variant.col("t"), variant.col(f"delta_hat{i}"))
-            b.plot(t, d, color="C3", linewidth=1.0, label=f"delta_hat{i}")
+            b.plot(t, d, color="C3", linewidth=1.0, label="delta_hat_i (right axis)")
             b.set_ylabel(f"delta_hat{i} [{DELTA_UNIT}]", color="C3")
             drawn.append(b)
         a.set_title(f"Joint {i}: {variant.label}")
         a.grid(True, alpha=0.3)
     axs[-1].set_xlabel("t [s]")
-    _legend_below(fig, drawn, ncols=4)
+    _legend_below(fig, drawn, ncols=2)
     return fig
 
 
 def fig_error_hist(variants: Sequence[Variant], ax=None, bins: int = HIST_BINS) -> Figure:
     """Figs. 8, 13: histograms of ``e1`` and ``e2`` over the whole run, variant x joint grid.
 
-    Each panel spans the :data:`HIST_PERCENTILES` range of its samples (:func:`hist_range`),
+    Each panel spans a robust range of its samples (:func:`hist_range`: the
+    :data:`HIST_PERCENTILES` range within Tukey's far-out fences),
     so that a large initial error does not squeeze the distribution into one bin; the
     samples outside are not drawn (:func:`hist_tails` counts them, for the caption).
     """

@@ -460,15 +460,18 @@ def hist_tail_text(variants) -> str:
     from scararepro import plots
 
     lo, hi = plots.HIST_PERCENTILES
+    k = plots.HIST_FENCE_IQR
     tails = "; ".join(
         f"{trial} {e}: {r.below} below, {r.above} above"
         for trial, e, r in plots.hist_tails(variants)
     )
     n = sorted({r.n for _, _, r in plots.hist_tails(variants)})
     return (
-        f"Each panel's x-range is the {lo:g}th to {hi:g}th percentile of its samples, so the "
-        f"initial transient does not squeeze the distribution into a few bins; samples outside "
-        f"it are not drawn ({tails}; of {', '.join(map(str, n))} samples per panel)."
+        f"Each panel's x-range is the {lo:g}\u2013{hi:g} % percentile range of its samples, "
+        f"narrowed "
+        f"to the quartiles \u2213 {k:g} IQR (Tukey's far-out fences), so the initial transient "
+        f"does not squeeze the distribution into a few bins; samples outside it are not drawn "
+        f"({tails}; of {', '.join(map(str, n))} samples per panel)."
     )
 
 

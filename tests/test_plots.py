@@ -110,11 +110,11 @@ def test_fig_control_u_and_delta_hat_per_joint(variants):
     fig = plots.fig_control(variants[1])
     assert len(fig.axes) == 4  # u1, u2 and a twin axis for delta_hat on each (other unit)
     for j, ax in enumerate(fig.axes[:2]):
-        assert labels(ax) == [f"u{j + 1}"]
+        assert labels(ax) == ["u_i (left axis)"]
         assert ax.get_ylabel() == f"u{j + 1} [{plots.U_UNIT}]"
         assert "grnn_smc" in ax.get_title()
     for j, ax in enumerate(fig.axes[2:]):
-        assert labels(ax) == [f"delta_hat{j + 1}"]
+        assert labels(ax) == ["delta_hat_i (right axis)"]
         assert ax.get_ylabel() == f"delta_hat{j + 1} [{plots.DELTA_UNIT}]"
     # a log without an observer has no delta_hat: only u is drawn
     no_dh = variants[0].series.drop(columns=["delta_hat1", "delta_hat2"])
@@ -132,12 +132,11 @@ def test_fig_error_hist_grid_variant_by_joint_counts_every_sample(variants):
             assert len(ax.patches) == 1  # one stepfilled histogram
             assert ax.get_title() == f"{v.label}: e{j + 1}"
             assert ax.get_xlabel() == f"e{j + 1} [deg]"
-            # the histogram's extent is the 1-99 % range of the data, in degrees
+            # the histogram's extent is the robust range of the data, in degrees
             xs = ax.patches[0].get_path().vertices[:, 0]
-            e = v.series[f"e{j + 1}"] * DEG
-            lo, hi = np.percentile(e, plots.HIST_PERCENTILES)
-            np.testing.assert_allclose([xs.min(), xs.max()], [lo, hi], rtol=1e-12)
-            assert ax.get_xlim() == pytest.approx((lo, hi))
+            hr = plots.hist_range(v.series[f"e{j + 1}"].to_numpy() * DEG)
+            np.testing.assert_allclose([xs.min(), xs.max()], [hr.low, hr.high], rtol=1e-12)
+            assert ax.get_xlim() == pytest.approx((hr.low, hr.high))
 
 
 def test_plot_functions_draw_on_given_axes(variants):
@@ -222,8 +221,9 @@ def test_histogram_range_is_robust_to_the_initial_transient():
     """A large initial error must not squeeze the distribution into one or two bins."""
     t = np.linspace(0.0, 10.0, 10_001)
     s = series(n=t.size, T=10.0)
-    # 0.5 rad at the start, decaying within 0.6 % of the run, then an 0.002 rad oscillation
-    s["e1"] = 0.5 * np.exp(-t / 0.01) + 0.002 * np.sin(7 * t)
+    # 0.5 rad at the start, decaying over ~5 % of the run (longer than the 1 % tail a
+    # percentile range drops), then an 0.002 rad oscillation: the shape of Figs. 8 and 13
+    s["e1"] = 0.5 * np.exp(-t / 0.1) + 0.002 * np.sin(7 * t)
     fig = plots.fig_error_hist([plots.Variant("v", s)])
     ax = fig.axes[0]
     heights = np.asarray(np.histogram(s["e1"] * DEG, bins=plots.HIST_BINS,
@@ -232,7 +232,9 @@ def test_histogram_range_is_robust_to_the_initial_transient():
     assert heights.max() < 0.2 * heights.sum()
     r = plots.hist_range(s["e1"].to_numpy() * DEG)
     assert r.low == pytest.approx(ax.get_xlim()[0]) and r.high == pytest.approx(ax.get_xlim()[1])
-    # the tails are counted: 1 % on each side (to within one sample of the percentile rule)
-    assert abs(r.below - 0.01 * r.n) <= 1 and abs(r.above - 0.01 * r.n) <= 1
+    # the tails are counted exactly, and the 1-99 % rule alone would not have been enough
+    e = s["e1"].to_numpy() * DEG
+    assert (r.below, r.above, r.n) == ((e < r.low).sum(), (e > r.high).sum(), e.size)
+    assert r.above > 0.01 * r.n and r.high < np.percentile(e, 99.0)
     tails = plots.hist_tails([plots.Variant("v", s)])
     assert [(trial, e) for trial, e, _ in tails] == [("v", "e1"), ("v", "e2")]
