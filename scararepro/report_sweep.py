@@ -257,7 +257,8 @@ def similarity_sentence(c, per: Sequence[tuple[str, Sequence[float], Sequence[bo
     where = "; ".join(f"over {k} it holds {_ranges(vals, oks)}" for k, vals, oks in per)
     if t.equivalent and everywhere:
         head = f"similar accuracy holds over the whole sweep ({nums})"
-        tail = f" and at every value of each swept key ({where})" if per else ""
+        each = ", ".join(f"{k} ({_num(min(v))} to {_num(max(v))})" for k, v, _ in per)
+        tail = f" and at every value of {each}" if per else ""
     elif t.equivalent:
         head = f"similar accuracy holds pooled over the sweep ({nums}), but not at every value"
         tail = f": {where}"

@@ -198,3 +198,32 @@ def test_combine_and_rel_diff():
     assert claims.combine([]) == claims.NOT_ASSESSED
     assert claims.rel_diff(0.0, 0.0) == 0.0
     assert math.isclose(claims.rel_diff(424.0, 442.0), 18.0 / 433.0)
+
+
+def test_each_check_sentence_says_what_was_measured():
+    """A failed check must not read as a pass ("0.79 % within [5, 20] %", issue 12)."""
+    lo, hi = claims.CHATTER_BAND_PCT
+    m = {"controller": "grnn", "status": "ok", "chatter_pct_u1": 10.0, "chatter_pct_u2": 0.79}
+    c1, c2 = claims.verdict_chattering([("e/a", m)]).checks
+    assert c1.passed and f"10 % within [{lo:g}, {hi:g}] %" in c1.text
+    assert not c2.passed and f"0.79 % outside [{lo:g}, {hi:g}] %" in c2.text
+    assert "within" not in c2.text
+
+    order = claims.verdict_table1_order(
+        {k: {"status": "ok", "IAE": v} for k, v in
+         {"nonadaptive_smc": 1.0, "grnn_smc": 3.0, "mlp_smc": 2.0}.items()}
+    )  # fmt: skip
+    texts = [c.text for c in order.checks]
+    assert all(not c.passed for c in order.checks)
+    assert texts[0].startswith("nonadaptive_smc does not have the largest IAE (1;")
+    assert texts[1].startswith("grnn_smc does not have the smallest IAE (3;")
+
+    sim = claims.verdict_table2_similar(
+        {
+            k: {"status": "ok", "IAE": v}
+            for k, v in {"sat": 1.0, "tanh": 2.0, "sin_atan": 4.0}.items()
+        }
+    )
+    a, b = sim.checks
+    assert not a.passed and "not similar" in a.text and ">=" in a.text and "<" not in a.text
+    assert not b.passed and b.text.startswith("sat does not have the largest IAE (1;")

@@ -440,3 +440,43 @@ def test_inline_css_is_not_escaped(built):
     assert not re.search(r"&(#\d+|quot|amp|lt|gt);", style), style[:200]
     assert 'font-family: "DejaVu Sans", sans-serif' in style
     assert 'content: " (log)"' in style
+
+
+# ----------------------------------------------------------------------------- stale output
+def test_a_build_leaves_only_its_own_files_and_check_report_verifies_them(
+    built, small_runs, tmp_path
+):
+    """Rebuilding an old full report without the paper runs and without the PDF must remove
+    the old tables, figures and report.pdf; the manifest then lists exactly what is there."""
+    out = tmp_path / "old"
+    shutil.copytree(built, out)
+    (out / "figures" / "sweep-old-1.svg").write_text("<svg/>")  # a figure of an old sweep
+    (out / check_report.BROWSER_DIR).mkdir()
+    (out / check_report.BROWSER_DIR / "index-400px.png").write_bytes(b"png")  # CI artefact
+    (out / "notes.txt").write_text("mine")  # not a report file: kept, and flagged
+    report.build_report(small_runs, out, pdf=False)
+    assert not (out / "report.pdf").exists()
+    assert not list((out / "tables").iterdir())
+    figs = sorted(p.name for p in (out / "figures").iterdir())
+    assert figs == ["fig02.pdf", "fig02.png", "fig02.svg"]
+    assert (out / "notes.txt").read_text() == "mine"
+    listed = json.loads((out / check_report.MANIFEST).read_text())["files"]
+    assert sorted(listed) == ["figures/" + f for f in figs] + ["index.html"]
+    assert check_report.manifest_problems(out) == [f"not from this build: {out / 'notes.txt'} "
+                                                   f"(not in {check_report.MANIFEST})"]  # fmt: skip
+    (out / "notes.txt").unlink()
+    assert check_report.manifest_problems(out) == []
+    # a changed file, a stray file and a lost manifest are each caught
+    (out / "figures" / "fig02.svg").write_text("<svg>edited</svg>")
+    (out / "tables" / "table1.csv").write_text("stale\n")
+    problems = "\n".join(check_report.manifest_problems(out))
+    assert "changed:" in problems and "fig02.svg" in problems
+    assert "not from this build:" in problems and "table1.csv" in problems
+    (out / check_report.MANIFEST).unlink()
+    assert check_report.manifest_problems(out)[0].startswith("missing:")
+    assert check_report.main([str(out), "--no-pdf"]) == 1
+
+
+def test_check_report_accepts_a_fresh_full_build(built):
+    assert check_report.manifest_problems(built) == []
+    assert check_report.main([str(built)]) == 0

@@ -179,3 +179,39 @@ def test_robust_comparison_pairs_across_zipped_parameters(tmp_path):
     assert "Robust adaptation comparison" in h
     assert "Pairs are matched on seed;" in h
     assert "sigma vs none" in html.unescape(h) and "+50.00" in html.unescape(h)
+
+
+def test_pooled_similarity_that_fails_at_some_values_is_not_called_whole_sweep(tmp_path):
+    """Pooled over b2, tanh is +3 % (similar); at b2 = 5 it is +6 % (not): the sentence must
+    not say "over the whole sweep" and must name where it holds (the faults-study bug)."""
+    fake_sweep(tmp_path / "runs", tanh_factor=lambda b: 1.00 if b == 2.0 else 1.06)
+    text = " ".join(sentences(render(tmp_path / "runs", tmp_path / "fig")))
+    s = text[text.index("tanh vs sin_atan: ") :].split(" d_z")[0]
+    assert "holds pooled over the sweep" in s and "but not at every value" in s, s
+    assert "over the whole sweep" not in s, s
+    assert "over controller.gains.b2 it holds only at 2 (of 2 to 5)" in s, s
+
+
+def test_iae_intervals_never_go_below_zero(tmp_path):
+    """A skewed IAE sample (one large value) has a t-interval below 0; the report's
+    bootstrap interval, in the tables and the band figure, stays >= 0."""
+    from scararepro.report_sweep import _band_figure
+    from scararepro.stats import bootstrap_mean_ci, mean_ci
+
+    x = [0.1, 0.2, 0.1, 0.15, 40.0]
+    assert mean_ci(x).low < 0 <= bootstrap_mean_ci(x).low
+    d = fake_sweep(tmp_path / "runs")
+    df = pd.read_parquet(d / "sweep.parquet")
+    df.loc[df["seed"] < 27, "IAE"] *= 1e-3  # 3 of 30 replicates carry nearly all the IAE
+    df.to_parquet(d / "sweep.parquet")
+    h = render(tmp_path / "runs", tmp_path / "fig")
+    cells = re.findall(r"<td>([-0-9.e+]+) \[([-0-9.e+]+), ([-0-9.e+]+)\]</td>", h)
+    assert cells and all(float(lo) >= 0 for _, lo, _ in cells), cells
+    assert "bootstrap" in h
+    fig = _band_figure(df, "controller.gains.b2", ["variant"], "t")
+    for band in fig.axes[0].collections:
+        ys = np.concatenate([p.vertices[:, 1] for p in band.get_paths()])
+        assert ys.min() >= 0
+    # the same sample under a t-band would have crossed zero
+    g = df[(df["controller.gains.b2"] == 2.0) & (df["saturation.kind"] == "sat")]
+    assert mean_ci(g["IAE"].to_numpy(float)).low < 0
