@@ -28,10 +28,10 @@ from pathlib import Path
 
 import pytest
 import yaml
+from conftest import REPO
 
 from scararepro import check_report, report
 from scararepro.figures import BODY_PT
-from scararepro.reference import repo_root
 from scararepro.runner import run_experiment
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
@@ -54,7 +54,7 @@ MIN_NARROW_FIG_PX = 9.0
 #: A4 width and the @page side margin of report.css [pt].
 A4_WIDTH_PT = 595.28
 SIDE_MARGIN_PT = 14 * 72 / 25.4
-ARTEFACTS = repo_root() / "reports" / check_report.BROWSER_DIR
+ARTEFACTS = REPO / "reports" / check_report.BROWSER_DIR
 
 FLAGS = (
     "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",

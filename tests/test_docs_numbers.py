@@ -18,10 +18,9 @@ from decimal import Decimal
 from pathlib import Path
 
 import pytest
+from conftest import REPO
 
-from scararepro.reference import repo_root
-
-EXAMPLE = repo_root() / "configs" / "examples" / "hardware-vs-sim.yaml"
+EXAMPLE = REPO / "configs" / "examples" / "hardware-vs-sim.yaml"
 QUOTE = re.compile(
     r"Measured:\s+IAE\s+(?P<log>[0-9.]+)\s+\(log,\s+100\s+Hz\)\s+vs\s+(?P<twin>[0-9.]+)\s+"
     r"deg·s\s+\(twin,\s+1\s+kHz\),\s+relative\s+difference\s+(?P<rel>[0-9.eE+-]+)"
@@ -29,7 +28,7 @@ QUOTE = re.compile(
 
 
 def logs_doc() -> Path:
-    root = repo_root()
+    root = REPO
     found = [root / "docs" / "logs.md", *sorted((root / "scararepro").rglob("logs.md"))]
     for p in found:
         if p.is_file():
