@@ -43,7 +43,7 @@ PDF = "report.pdf"
 #: The build's list of files and their SHA-256, written after every other file.
 MANIFEST = "report-manifest.json"
 #: Sub-folders of a build, each holding only files the build wrote.
-BUILD_DIRS = {"figures": FIGURE_FORMATS, "tables": TABLE_FORMATS}
+BUILD_DIRS = {"figures": FIGURE_FORMATS, "tables": TABLE_FORMATS, "docs": ("md",)}
 #: Screenshots and page images of the browser check (tests/test_browser.py); not the build's.
 BROWSER_DIR = "browser"
 _IGNORED = {".gitkeep", MANIFEST}

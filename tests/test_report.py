@@ -461,7 +461,7 @@ def test_a_build_leaves_only_its_own_files_and_check_report_verifies_them(
     assert figs == ["fig02.pdf", "fig02.png", "fig02.svg"]
     assert (out / "notes.txt").read_text() == "mine"
     listed = json.loads((out / check_report.MANIFEST).read_text())["files"]
-    assert sorted(listed) == ["figures/" + f for f in figs] + ["index.html"]
+    assert sorted(listed) == ["docs/model.md"] + ["figures/" + f for f in figs] + ["index.html"]
     assert check_report.manifest_problems(out) == [f"not from this build: {out / 'notes.txt'} "
                                                    f"(not in {check_report.MANIFEST})"]  # fmt: skip
     (out / "notes.txt").unlink()
