@@ -6,7 +6,7 @@ points (3, 3, 2, 2) = 36 Psi neurons and chi (3, 3) = 9 neurons (45 in all), pay
 change at 25 s, tanh-smoothed Coulomb friction. Implementations:
 
 * ``numba engine, sweep-shaped``: 16 such trials (b1 varied), each
-  :func:`scararepro.engine.simulate` + ``runner.trial_metrics``, over a pool of one process
+  :func:`scararepro.engine.simulate` + ``records.sim_record``, over a pool of one process
   per core (what a sweep task does); wall time per trial-step.
 * ``numba engine, kernel``: the compiled loop alone on prepared arrays (the like-for-like
   comparison with C).
@@ -97,11 +97,10 @@ def _pool_init() -> None:
 
 def _pool_task(cfg) -> dict:
     """One sweep task: simulate a trial with the compiled engine and compute its metrics."""
-    from scararepro import loop
-    from scararepro.runner import trial_metrics
+    from scararepro import loop, records
 
-    res, _ = loop.run(cfg, engine="numba")
-    return trial_metrics(cfg, res)
+    res, used = loop.run(cfg, engine="numba")
+    return records.sim_record(cfg, res, used)
 
 
 # ---------------------------------------------------------------------------- compile

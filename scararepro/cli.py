@@ -262,14 +262,14 @@ def run(
         print_dry_run(exp, out, only=only, fresh=fresh, as_json=json_)
         raise typer.Exit(0)
     _check_references(config, exp.trials)
-    _check_logs(exp, strict)  # every log validated before anything is written
+    logs = _check_logs(exp, strict, only)  # every log validated before anything is written
     _writable_dir("--out", out)
     from scararepro.console import run_with_console
     from scararepro.storage import ResultsError
 
     try:
         code = run_with_console(
-            exp, out, resume=not fresh, profile=profile, t_import=t_import, only=only,
+            exp, out, resume=not fresh, profile=profile, t_import=t_import, only=only, logs=logs,
             engine=engine.value, as_json=json_, quiet=quiet, verbose=verbose,
         )  # fmt: skip
     except ResultsError as exc:
@@ -333,20 +333,24 @@ def _check_references(file: Path, trials) -> None:
 
 
 # --- logs commands: export, observe ---
-def _check_logs(exp, strict: bool) -> None:
-    """Read every ``source: log`` trial; print its warnings; exit 2 on a bad log."""
+def _check_logs(exp, strict: bool, only: list[str] | None = None) -> dict:
+    """Read every ``source: log`` trial to run; print its warnings; exit 2 on a bad log.
+
+    Returns the validated logs by trial name, handed to the runner (each read once).
+    """
     from scararepro.logs import LogError, read_trial_log
 
+    out = {}
     for cfg in exp.trials:
-        if cfg.source != "log":
+        if cfg.source != "log" or (only is not None and cfg.name not in only):
             continue
         try:
-            data = read_trial_log(cfg, strict=strict)
+            out[cfg.name] = data = read_trial_log(cfg, strict=strict)
         except LogError as exc:
             fail(str(exc))
-            return
         for w in data.warnings:
             typer.echo(f"warning: {w}", err=True)
+    return out
 
 
 @app.command(epilog="Example: scararepro export runs/exp1-controllers --format csv -o exports")

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import functools
 import hashlib
 import json
 import os
@@ -470,16 +471,23 @@ class LogTrialConfig(_Model):
         """
         d = self.model_dump(mode="json")
         d.pop("path")
-        h = hashlib.sha256()
         try:
-            with open(self.path, "rb") as fh:
-                for chunk in iter(lambda: fh.read(1 << 20), b""):
-                    h.update(chunk)
-            d["log_sha256"] = h.hexdigest()
+            st = os.stat(self.path)
+            d["log_sha256"] = _file_sha256(self.path, st.st_size, st.st_mtime_ns)
         except OSError:
             d["log_sha256"] = "missing"
         blob = json.dumps(d, sort_keys=True).encode()
         return hashlib.sha256(blob).hexdigest()[:16]
+
+
+@functools.lru_cache(maxsize=64)
+def _file_sha256(path: str, size: int, mtime_ns: int) -> str:
+    """SHA-256 of a file, hashed once per (path, size, modification time) in a process."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
 
 
 AnyTrialConfig = TrialConfig | LogTrialConfig

@@ -96,9 +96,13 @@ def _describe(cfg: Any) -> str:
 def run_with_console(
     exp: Experiment, out: Path, *, resume: bool, profile: bool, t_import: float,
     engine: str = "auto", only: list[str] | None = None, as_json: bool = False,
-    quiet: bool = False, verbose: bool = False,
+    quiet: bool = False, verbose: bool = False, logs: dict | None = None,
 ) -> int:  # fmt: skip
-    """Run ``exp`` with progress on stderr and a summary on stdout; return the exit code."""
+    """Run ``exp`` with progress on stderr and a summary on stdout; return the exit code.
+
+    ``logs``: logged trials already read and validated, by name (see
+    :func:`scararepro.runner.run_experiment`).
+    """
     console = Console(stderr=True)
     n = len(exp.trials) if only is None else len(only)
     t0 = time.perf_counter()
@@ -121,7 +125,7 @@ def run_with_console(
     try:
         outcomes = run_experiment(
             exp, out, resume=resume, on_start=on_start, on_done=on_done, engine=engine,
-            only=only,
+            only=only, logs=logs,
         )  # fmt: skip
     except KeyboardInterrupt:
         console.print("interrupted: finished trials are kept; run again to resume")

@@ -67,19 +67,17 @@ class TrialResult:
 def _run_one(cfg_json: dict, store_series: bool, engine: str = "auto") -> TrialResult:
     import time
 
-    from scararepro import loop
+    from scararepro import loop, records
     from scararepro.config import TrialConfig
-    from scararepro.runner import trial_metrics
-    from scararepro.sweep import error_metrics
 
     cfg = TrialConfig.model_validate(cfg_json)
     t0 = time.perf_counter()
     try:
         res, used = loop.run(cfg, engine=engine)
-        m = {**trial_metrics(cfg, res), "engine": used}
+        m = records.sim_record(cfg, res, used)
         series = res.to_pandas() if store_series else None
     except Exception as exc:  # recorded as an error trial; the sweep goes on
-        m, series = error_metrics(cfg, f"{type(exc).__name__}: {exc}"), None
+        m, series = records.error_record(cfg, f"{type(exc).__name__}: {exc}"), None
     return TrialResult(m, series, time.perf_counter() - t0)
 
 

@@ -3,8 +3,9 @@
 This is the only module that parses log files (CSV or Parquet; format in docs/logs.md).
 :func:`read_log` validates the whole file before anything is returned, converts units to
 rad and s, resamples (if asked) and derives the missing velocities;
-:func:`to_series` and :func:`log_metrics` turn the result into the same ``series.parquet``
-and ``metrics.json`` payloads as a simulated trial. Nothing here writes files.
+:func:`to_series` and :func:`scararepro.records.log_record` turn the result into the same
+``series.parquet`` and ``metrics.json`` payloads as a simulated trial. Nothing here writes
+files.
 
 Every problem is raised as :class:`LogError`, whose message is one line naming the file,
 the row or column, and what was expected.
@@ -31,7 +32,7 @@ import numpy as np
 import pandas as pd
 
 from scararepro import metrics as metrics_mod
-from scararepro.config import MAX_SAMPLES, LogTrialConfig, MetricsConfig
+from scararepro.config import MAX_SAMPLES, LogTrialConfig
 from scararepro.controllers import sliding_variable
 
 #: Columns every log must have: time, joint angles, references, commands.
@@ -119,6 +120,8 @@ class LogData:
     resampled: bool = False
     derived: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    #: The trial's metrics, computed (and checked finite) by :func:`read_trial_log`.
+    metrics: dict[str, float] | None = None
 
     @property
     def dt(self) -> float:
@@ -647,7 +650,7 @@ def read_trial_log(cfg: LogTrialConfig, *, strict: bool = False) -> LogData:
         resample=cfg.resample,
         unit_check="error" if strict else cfg.unit_check,
     )
-    trial_metrics(cfg, data)
+    data.metrics = trial_metrics(cfg, data)
     return data
 
 
@@ -673,15 +676,6 @@ def to_series(data: LogData, alpha, links: tuple[float, float]) -> pd.DataFrame:
     return pd.DataFrame(np.hstack(cols), columns=list(SERIES_COLUMNS))
 
 
-def compute_kwargs(metrics_cfg: MetricsConfig) -> dict:
-    """Every :class:`MetricsConfig` field as a keyword of :func:`scararepro.metrics.compute`.
-
-    Built from ``model_dump()``, so a new field cannot be forgotten (``compute`` raises
-    TypeError for a field it does not take).
-    """
-    return metrics_cfg.model_dump()
-
-
 #: Metrics that are NaN by definition in a case, and the case: ITAE/IAE when IAE = 0.
 _NAN_BY_DEFINITION = {"ITAE_over_IAE": lambda m: m["IAE"] == 0}
 #: The log columns each metric is computed from (for messages).
@@ -699,7 +693,7 @@ def trial_metrics(cfg: LogTrialConfig, data: LogData) -> dict[str, float]:
     e = data.q - data.q_ref
     try:
         with np.errstate(all="ignore"):  # overflow is reported below, not as a warning
-            m = metrics_mod.compute(data.t, e, data.u, **compute_kwargs(cfg.metrics))
+            m = metrics_mod.compute_for(cfg.metrics, data.t, e, data.u)
     except OverflowError as exc:  # e.g. the chatter window in samples overflows an int
         raise LogError(
             f"{data.path}: the metrics cannot be computed ({exc}); "
@@ -714,41 +708,3 @@ def trial_metrics(cfg: LogTrialConfig, data: LogData) -> dict[str, float]:
             f"{float(data.t[-1]):.4g} s); expected finite metrics: are t and its units right?"
         )
     return m
-
-
-def log_metrics(cfg: LogTrialConfig, data: LogData) -> dict:
-    """The ``metrics.json`` payload of a logged trial (same keys as a simulated one)."""
-    m = trial_metrics(cfg, data)
-    return {
-        "schema_version": metrics_mod.METRICS_SCHEMA,
-        "trial": cfg.name,
-        "source": "log",
-        "status": "ok",
-        "diverged_at": None,
-        "reason": None,
-        "complete": True,
-        "config_hash": cfg.config_hash(),
-        "seed": None,
-        "controller": cfg.controller.kind,
-        "saturation": cfg.saturation.kind,
-        "law_form": cfg.controller.law_form,
-        "units": cfg.metrics.units,
-        "T": float(data.t[-1]),
-        "Ts": data.dt,
-        "loop_fallbacks": 0,
-        "metadata": cfg.metadata.model_dump(mode="json"),
-        "log": {
-            "path": str(data.path),
-            "format": data.format,
-            "sha256": data.sha256,
-            "rows": data.rows_read,
-            "samples": len(data.t),
-            "t0_s": data.t0,
-            "resampled": data.resampled,
-            "derived": list(data.derived),
-            "angle_unit": cfg.units.angle,
-            "time_unit": cfg.units.time,
-            "warnings": list(data.warnings),
-        },
-        **m,
-    }

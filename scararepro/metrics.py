@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from scararepro.config import MetricsConfig
+
 METRICS_SCHEMA = 1
 
 
@@ -118,3 +120,12 @@ def compute(
         amp = float(np.percentile(np.abs(hf[keep, j]), 99.0))
         out[f"chatter_pct_u{i}"] = 100.0 * amp / umax if umax else 0.0
     return out
+
+
+def compute_for(cfg: MetricsConfig, t: np.ndarray, e_rad: np.ndarray, u: np.ndarray) -> dict:
+    """:func:`compute` with every setting of a trial's ``metrics:`` section.
+
+    Passes ``cfg.model_dump()`` whole, so a new :class:`~scararepro.config.MetricsConfig`
+    field reaches :func:`compute` (which raises TypeError for a field it does not take).
+    """
+    return compute(t, e_rad, u, **cfg.model_dump())

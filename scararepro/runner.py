@@ -13,13 +13,12 @@ import hashlib
 import json
 import re
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from scararepro import loop
-from scararepro import metrics as metrics_mod
+from scararepro import loop, records
 from scararepro.config import Experiment, TrialConfig
 from scararepro.provenance import build_info, package_versions, workdir_repository
 from scararepro.storage import (
@@ -66,54 +65,6 @@ class TrialOutcome:
     note: str | None = None
 
 
-def trial_identity(cfg: TrialConfig) -> dict:
-    """What names a simulated trial in its metrics: config hash, variant, units, T, Ts."""
-    return {
-        "config_hash": cfg.config_hash(),
-        "controller": cfg.controller.kind,
-        "saturation": cfg.saturation.kind,
-        "law_form": cfg.controller.law_form,
-        "units": cfg.metrics.units,
-        "T": cfg.timing.T,
-        "Ts": cfg.timing.Ts,
-    }
-
-
-def trial_metrics(cfg: TrialConfig, result) -> dict:
-    """The ``metrics.json`` payload of a simulated trial."""
-    m = metrics_mod.compute(
-        result.t, result.e, result.u,
-        units=cfg.metrics.units, chatter_window=cfg.metrics.chatter_window,
-        chatter_skip=cfg.metrics.chatter_skip,
-    )  # fmt: skip
-    return {
-        "schema_version": metrics_mod.METRICS_SCHEMA,
-        "trial": cfg.name,
-        "source": "sim",
-        "status": result.status,
-        "diverged_at": result.diverged_at,
-        "reason": result.reason,
-        "complete": result.status == "ok",
-        "seed": cfg.timing.seed,
-        **trial_identity(cfg),
-        "loop_fallbacks": result.loop_fallbacks,
-        **m,
-        **weight_metrics(result.w_norms),
-    }
-
-
-def weight_metrics(w_norms) -> dict[str, float]:
-    """Final and largest observer weight norms (``a``- and ``B``-weights): weight drift."""
-    if len(w_norms) == 0:
-        return {}
-    return {
-        "w_norm_a_final": float(w_norms[-1, 0]),
-        "w_norm_b_final": float(w_norms[-1, 1]),
-        "w_norm_a_max": float(w_norms[:, 0].max()),
-        "w_norm_b_max": float(w_norms[:, 1].max()),
-    }
-
-
 def run_log_trial(cfg, trial_dir: Path, data=None) -> TrialOutcome:
     """Ingest one logged trial (``source: log``) into the same layout as a simulated one.
 
@@ -126,7 +77,7 @@ def run_log_trial(cfg, trial_dir: Path, data=None) -> TrialOutcome:
     if data is None:
         data = logs.read_trial_log(cfg)
     series = logs.to_series(data, cfg.controller.gains.alpha_pair, cfg.plant.link_lengths)
-    m = logs.log_metrics(cfg, data)
+    m = records.log_record(cfg, data, data.metrics or logs.trial_metrics(cfg, data))
     t1 = time.perf_counter()
     m = write_trial(trial_dir, series, m)
     t2 = time.perf_counter()
@@ -149,7 +100,7 @@ def run_trial(
     compile_s = loop.compile_seconds(cfg, engine)
     res, used = loop.run(cfg, engine=engine, progress=progress)
     t1 = time.perf_counter()
-    m = write_trial(trial_dir, res.to_pandas(), {**trial_metrics(cfg, res), "engine": used})
+    m = write_trial(trial_dir, res.to_pandas(), records.sim_record(cfg, res, used))
     t2 = time.perf_counter()
     seconds = {"compile": compile_s, "simulate": t1 - t0 - compile_s, "write": t2 - t1}
     return TrialOutcome(cfg.name, trial_dir.name, m, False, seconds)
@@ -315,8 +266,9 @@ def check_stored(exp_dir: Path, trials) -> dict[str, Resume]:
     return out
 
 
-def _prepare_logs(trials, plan: dict[str, Resume]) -> dict:
-    """Read every logged trial that will run; raises scararepro.logs.LogError on a bad one."""
+def _prepare_logs(trials, plan: dict[str, Resume], given: Mapping[str, Any]) -> dict:
+    """Read every logged trial that will run (unless ``given`` holds it, read already);
+    raises scararepro.logs.LogError on a bad one."""
     todo = [
         c for c in trials
         if c.source == "log" and (c.name not in plan or plan[c.name].metrics is None)
@@ -325,7 +277,7 @@ def _prepare_logs(trials, plan: dict[str, Resume]) -> dict:
         return {}
     from scararepro import logs
 
-    return {c.name: logs.read_trial_log(c) for c in todo}
+    return {c.name: given.get(c.name) or logs.read_trial_log(c) for c in todo}
 
 
 def run_experiment(
@@ -338,13 +290,15 @@ def run_experiment(
     progress=None,
     engine: str = "auto",
     only: Sequence[str] | None = None,
+    logs: Mapping[str, Any] | None = None,
 ) -> list[TrialOutcome]:
     """Run every trial of ``exp`` under ``out_dir/<experiment>/`` and write the manifest.
 
     ``engine`` chooses the simulation loop of each trial, see :func:`run_trial`. ``only``
     names the trials to run (``run --trial`` / ``-k``); the others are left as they are on
     disk, and the manifest still lists those stored whole with their config (the returned
-    outcomes are those of ``only``).
+    outcomes are those of ``only``). ``logs`` holds logged trials already read and
+    validated (:func:`scararepro.logs.read_trial_log`), by name, so each log is read once.
 
     The folder is locked for the whole run (:func:`scararepro.storage.results_lock`;
     another writer raises :class:`scararepro.storage.ResultsBusy`) and what a killed run
@@ -361,7 +315,7 @@ def run_experiment(
         clean_stale(exp_dir)
         plan = check_stored(exp_dir, chosen) if resume else {}
         # logged trials are read and validated in full before anything is written (issue 4)
-        log_data = _prepare_logs(chosen, plan)
+        log_data = _prepare_logs(chosen, plan, logs or {})
         kept = _stored_elsewhere(exp_dir, [c for c in exp.trials if c not in chosen])
         t0 = time.perf_counter()
         outcomes: list[TrialOutcome] = []

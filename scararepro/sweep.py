@@ -516,13 +516,6 @@ def table_row(st: SweepTrial, metrics: Mapping[str, Any]) -> dict[str, Any]:
     return row
 
 
-def error_metrics(cfg: TrialConfig, reason: str) -> dict[str, Any]:
-    """The metrics payload of a trial that raised (status ``error``)."""
-    from scararepro.runner import trial_identity
-
-    return {"status": "error", "reason": reason, "diverged_at": None, **trial_identity(cfg)}
-
-
 def build_table(sw: Sweep, rows: Mapping[int, Mapping[str, Any]]):
     """The tidy DataFrame of ``rows`` (by trial index), columns in a fixed order."""
     import pandas as pd
@@ -698,6 +691,7 @@ def _run_sweep_locked(
     on_note: Callable[[str], None] | None,
 ) -> SweepSummary:
     """The body of :func:`run_sweep`, run holding the folder's lock."""
+    from scararepro import records
     from scararepro.executors import LocalExecutor, TrialResult, TrialTask, run_task
     from scararepro.runner import TrialOutcome, manifest, trial_dirname
     from scararepro.storage import MANIFEST, METRICS, write_json, write_parquet, write_trial
@@ -780,7 +774,7 @@ def _run_sweep_locked(
             for done in ex.run(run_task, tasks):
                 if done.error is not None:
                     items = [
-                        TrialResult(error_metrics(by_hash_cfg(c), done.error))
+                        TrialResult(records.error_record(by_hash_cfg(c), done.error))
                         for c in done.task.configs
                     ]
                 else:

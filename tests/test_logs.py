@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from scararepro import logs, metrics
+from scararepro import logs, metrics, records
 from scararepro.cli import app
 from scararepro.config import ConfigError, LogTrialConfig, MetricsConfig, load_experiment
 from scararepro.model import forward_kinematics
@@ -377,16 +377,15 @@ def log_cfg(**metrics) -> LogTrialConfig:
 def test_log_metrics_honour_chatter_skip(skip):
     """Issue 10: a logged trial's chattering index leaves out the first ``chatter_skip`` s."""
     d = sample_data()
-    got = logs.log_metrics(log_cfg(chatter_skip=skip), d)
+    cfg = log_cfg(chatter_skip=skip)
+    got = records.log_record(cfg, d, logs.trial_metrics(cfg, d))
     want = metrics.compute(d.t, d.q - d.q_ref, d.u, chatter_skip=skip)
     assert got["chatter_pct_u1"] == want["chatter_pct_u1"], (skip, got["chatter_pct_u1"])
 
 
-def test_compute_kwargs_cover_every_metrics_field():
-    """Every MetricsConfig field reaches metrics.compute (a new field cannot be forgotten)."""
-    kw = logs.compute_kwargs(MetricsConfig())
-    assert set(kw) == set(MetricsConfig.model_fields)
-    assert set(kw) <= set(inspect.signature(metrics.compute).parameters)
+def test_every_metrics_field_reaches_compute():
+    """Every MetricsConfig field is a keyword of metrics.compute (compute_for passes them all)."""
+    assert set(MetricsConfig.model_fields) <= set(inspect.signature(metrics.compute).parameters)
 
 
 @settings(max_examples=25, deadline=None)
@@ -399,6 +398,7 @@ def test_log_metrics_equal_compute_for_any_metrics_config(units, window, skip):
     """Logged-trial metrics are metrics.compute on the same t, e, u for any MetricsConfig."""
     d = sample_data()
     mc = {"units": units, "chatter_window": window, "chatter_skip": skip}
-    got = logs.log_metrics(log_cfg(**mc), d)
+    cfg = log_cfg(**mc)
+    got = records.log_record(cfg, d, logs.trial_metrics(cfg, d))
     want = metrics.compute(d.t, d.q - d.q_ref, d.u, **mc)
     assert {k: got[k] for k in want} == want

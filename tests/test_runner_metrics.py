@@ -1,10 +1,11 @@
-"""metrics.json carries the observer's weight drift (for the communication-faults study)."""
+"""metrics.json records: one builder (scararepro.records) for simulated, errored and logged
+trials, and the observer's weight drift (for the communication-faults study)."""
 
 import numpy as np
 import pytest
 
 from scararepro.config import TrialConfig
-from scararepro.runner import trial_metrics
+from scararepro.records import error_record, log_record, sim_record
 from scararepro.sim import simulate
 
 
@@ -19,10 +20,48 @@ def test_weight_metrics_are_the_series_final_and_max(kind):
         }  # fmt: skip
     )
     res = simulate(cfg)
-    m = trial_metrics(cfg, res)
+    m = sim_record(cfg, res, "reference")
     assert m["w_norm_a_final"] == res.w_norms[-1, 0]
     assert m["w_norm_b_max"] == np.max(res.w_norms[:, 1])
     if kind == "smc":
         assert m["w_norm_a_max"] == 0.0  # no observer, no weights
     else:
         assert m["w_norm_a_max"] > 0.0  # the payload mismatch makes the weights move
+
+
+def test_every_record_has_the_same_identity_fields():
+    """Simulated, errored and logged records share one schema head (one builder)."""
+    from pathlib import Path
+
+    from scararepro import logs
+    from scararepro.config import LogTrialConfig
+
+    cfg = TrialConfig.model_validate({"name": "s", "timing": {"T": 0.1}})
+    sim = sim_record(cfg, simulate(cfg), "reference")
+    err = error_record(cfg, "RuntimeError: boom")
+    sample = Path(logs.__file__).parent / "data" / "configs" / "examples" / "sample.csv"
+    lcfg = LogTrialConfig(name="l", source="log", path=str(sample))
+    data = logs.read_trial_log(lcfg)
+    log = log_record(lcfg, data, data.metrics)
+    head = {
+        "schema_version",
+        "trial",
+        "source",
+        "status",
+        "diverged_at",
+        "reason",
+        "complete",
+        "seed",
+        "config_hash",
+        "controller",
+        "saturation",
+        "law_form",
+        "units",
+        "T",
+        "Ts",
+    }
+    for rec in (sim, err, log):
+        assert head <= set(rec), head - set(rec)
+    assert (sim["source"], err["status"], log["source"]) == ("sim", "error", "log")
+    assert sim["engine"] == "reference" and sim["IAE"] > 0 and "IAE" not in err
+    assert log["IAE"] == data.metrics["IAE"] and log["T"] == float(data.t[-1])

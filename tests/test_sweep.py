@@ -247,7 +247,7 @@ def test_run_writes_tidy_table_and_manifest(tmp_path):
 
 def test_metrics_equal_a_plain_run(tmp_path):
     """A sweep trial's IAE is the runner's IAE for the same config (same loop, same seed)."""
-    from scararepro.runner import trial_metrics
+    from scararepro.records import sim_record
     from scararepro.sim import simulate
 
     f = write_spec(tmp_path / "s.yaml", {"grid": {"controller.gains.b2": [3.0]}})
@@ -255,7 +255,7 @@ def test_metrics_equal_a_plain_run(tmp_path):
     run(sw, tmp_path / "runs")
     df = pd.read_parquet(tmp_path / "runs" / "tiny-sweep" / SWEEP_TABLE)
     cfg = sw.trials[0].config
-    m = trial_metrics(cfg, simulate(cfg))
+    m = sim_record(cfg, simulate(cfg), "reference")
     assert df["IAE"].iloc[0] == m["IAE"] and df["ITAE"].iloc[0] == m["ITAE"]
 
 
