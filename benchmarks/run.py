@@ -6,11 +6,11 @@ points (3, 3, 2, 2) = 36 Psi neurons and chi (3, 3) = 9 neurons (45 in all), pay
 change at 25 s, tanh-smoothed Coulomb friction. Implementations:
 
 * ``numba engine, sweep-shaped``: 16 such trials (b1 varied), each
-  :func:`scararepro.engine.simulate` + ``records.sim_record``, over a pool of one process
+  :func:`scararepro.core.engine.simulate` + ``records.sim_record``, over a pool of one process
   per core (what a sweep task does); wall time per trial-step.
 * ``numba engine, kernel``: the compiled loop alone on prepared arrays (the like-for-like
   comparison with C).
-* ``numba engine, simulate()``: :func:`scararepro.engine.simulate`, end to end (reference
+* ``numba engine, simulate()``: :func:`scararepro.core.engine.simulate`, end to end (reference
   trajectory, GRNN grid, result object).
 * ``C gcc -O2``: ``benchmarks/grnn_smc.c``, compiled here into ``benchmarks/build/``, fed
   the kernel's own input arrays; its IAE is checked against ``sim.simulate``. Its slot and
@@ -90,14 +90,15 @@ def machine() -> dict:
 
 
 def _pool_init() -> None:
-    from scararepro import engine
+    from scararepro.core import engine
 
     engine.warmup()
 
 
 def _pool_task(cfg) -> dict:
     """One sweep task: simulate a trial with the compiled engine and compute its metrics."""
-    from scararepro import loop, records
+    from scararepro.core import loop
+    from scararepro.results import records
 
     res, used = loop.run(cfg, engine="numba")
     return records.sim_record(cfg, res, used)
@@ -107,7 +108,7 @@ def _pool_task(cfg) -> dict:
 COMPILE_SNIPPET = """
 import time, json
 t0 = time.perf_counter()
-from scararepro import engine
+from scararepro.core import engine
 from scararepro.config import TrialConfig
 t1 = time.perf_counter()
 engine.warmup()
@@ -133,7 +134,7 @@ def compile_costs() -> dict:
 
 # ---------------------------------------------------------------------------- C
 def write_c_input(path: Path, pr) -> None:
-    from scararepro import engine
+    from scararepro.core import engine
 
     with open(path, "wb") as f:
         hdr = [engine.NF, engine.NI, len(pr.t) - 1, len(pr.cen), len(pr.chi_cen)]
@@ -146,7 +147,7 @@ def write_c_input(path: Path, pr) -> None:
 
 def codes_header() -> str:
     """C enums of the engine's slots and of the registries' codes, from the Python side."""
-    from scararepro import controllers, engine, saturation
+    from scararepro.core import controllers, engine, saturation
 
     def enum(pairs) -> str:
         return "enum { " + ", ".join(f"{k} = {int(v)}" for k, v in pairs) + " };"
@@ -192,11 +193,11 @@ def control_system(cfg):
     """The closed loop as a discrete-time ``control.nlsys``; the state carries the weights."""
     import control
 
-    from scararepro.controllers import SMC
-    from scararepro.model import bias, mass_matrix
-    from scararepro.scenario import n_samples, plant_params
-    from scararepro.sim import rk4_step
-    from scararepro.trajectories import reference, reference_range
+    from scararepro.core.controllers import SMC
+    from scararepro.core.model import bias, mass_matrix
+    from scararepro.core.scenario import n_samples, plant_params
+    from scararepro.core.sim import rk4_step
+    from scararepro.core.trajectories import reference, reference_range
 
     ts = cfg.timing.Ts
     k_total = n_samples(cfg)
@@ -243,7 +244,7 @@ def run_control(cfg) -> float:
     """IAE [deg s] of the python-control simulation (checks it is the same loop)."""
     import control
 
-    from scararepro.metrics import iae
+    from scararepro.core.metrics import iae
 
     sys_, t, x0, q_ref = control_system(cfg)
     resp = control.input_output_response(sys_, t, 0.0, x0)
@@ -256,10 +257,10 @@ def main() -> int:
     import warnings
 
     warnings.filterwarnings("ignore", category=DeprecationWarning)
-    from scararepro import engine
     from scararepro.config import load_experiment
-    from scararepro.metrics import iae
-    from scararepro.sim import simulate as ref_simulate
+    from scararepro.core import engine
+    from scararepro.core.metrics import iae
+    from scararepro.core.sim import simulate as ref_simulate
 
     t_start = time.perf_counter()
     cfg = next(c for c in load_experiment(CONFIG).trials if c.name == TRIAL)
@@ -328,7 +329,7 @@ def main() -> int:
     rows.append(("numba engine, single (kernel)", tk / k_total))
     ts_ = statistics.median(t_sim)
     t_prep = median_time(lambda: engine.prepare(cfg), 20)
-    from scararepro import scenario
+    from scararepro.core import scenario
 
     def prepare_cold():
         scenario._CACHE.clear()

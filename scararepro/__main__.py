@@ -1,3 +1,3 @@
-from scararepro.cli import main
+from scararepro.cli.app import main
 
 main()

@@ -229,13 +229,13 @@ class MLPConfig(_Model):
 
 
 def _registered(registry: str, what: str, v: str) -> str:
-    """``v`` if it names an entry of ``scararepro.controllers.<registry>``, else ValueError.
+    """``v`` if it names an entry of ``scararepro.core.controllers.<registry>``, else ValueError.
 
     The registries live with their implementations and are read (a lazy import) when a
     config is validated, never when this module is imported; controllers.py imports this
     module only for type checking, so there is no import cycle.
     """
-    from scararepro import controllers
+    from scararepro.core import controllers
 
     names = getattr(controllers, registry)
     if v not in names:
@@ -272,7 +272,7 @@ class RobustAdaptation(_Model):
 
     Applies to the GRNN weights and to the MLP's output weights (its hidden layer keeps
     plain backpropagation, except under ``deadzone``, which stops every update). The kinds
-    are the entries of ``scararepro.controllers.ROBUST_LAWS``.
+    are the entries of ``scararepro.core.controllers.ROBUST_LAWS``.
     """
 
     kind: str = "none"
@@ -290,7 +290,7 @@ class RobustAdaptation(_Model):
     def _needs(self) -> RobustAdaptation:
         if self.kind == "none":
             return self
-        from scararepro.controllers import ROBUST_LAWS
+        from scararepro.core.controllers import ROBUST_LAWS
 
         key = ROBUST_LAWS[self.kind].param
         if key is not None and not getattr(self, key):
@@ -304,7 +304,7 @@ class RobustAdaptation(_Model):
 
 class ControllerConfig(_Model):
     """The SMC and its observer. ``kind``, ``law_form``, ``loop`` and ``robust.kind`` name
-    entries of the registries in ``scararepro.controllers``."""
+    entries of the registries in ``scararepro.core.controllers``."""
 
     kind: str = "grnn"
     #: ``paper``: eq. (13) as printed (closed loop eq. 14); ``textbook``: also cancels alpha*de.
@@ -338,14 +338,14 @@ class ControllerConfig(_Model):
 
 
 class SaturationConfig(_Model):
-    """The saturation of the law: an entry of ``scararepro.saturation.SATURATIONS``."""
+    """The saturation of the law: an entry of ``scararepro.core.saturation.SATURATIONS``."""
 
     kind: str = "sin_atan"
 
     @field_validator("kind")
     @classmethod
     def _registered(cls, v: str) -> str:
-        from scararepro.saturation import SATURATIONS
+        from scararepro.core.saturation import SATURATIONS
 
         if v not in SATURATIONS:
             raise ValueError(f"unknown saturation {v!r}; expected one of {sorted(SATURATIONS)}")

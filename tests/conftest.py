@@ -18,7 +18,7 @@ DATA = Path(__file__).resolve().parent / "data"
 @pytest.fixture(scope="session")
 def reference_values() -> dict[str, Any]:
     """The paper's printed numbers, as packaged (scararepro/data/reference-values.yaml)."""
-    from scararepro.reference import packaged_path
+    from scararepro.report.reference import packaged_path
 
     return yaml.safe_load(packaged_path().read_text(encoding="utf-8"))
 
@@ -60,7 +60,7 @@ def cli():
     """``cli(*args)`` runs ``scararepro`` in-process (typer's CliRunner, stderr apart)."""
     from typer.testing import CliRunner
 
-    from scararepro.cli import app
+    from scararepro.cli.app import app
 
     try:
         runner = CliRunner(mix_stderr=False)  # click < 8.2

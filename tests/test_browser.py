@@ -30,9 +30,10 @@ import pytest
 import yaml
 from conftest import REPO
 
-from scararepro import check_report, report
-from scararepro.figures import BODY_PT
-from scararepro.runner import run_experiment
+from scararepro.report import build as report
+from scararepro.report import check as check_report
+from scararepro.report.figures import BODY_PT
+from scararepro.results.runner import run_experiment
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 POPPLER = ("pdftoppm", "pdftotext", "pdffonts")

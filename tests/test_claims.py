@@ -1,4 +1,4 @@
-"""Verdict rules and paper audit (scararepro.claims): pure functions, synthetic oracles.
+"""Verdict rules and paper audit (scararepro.report.claims): pure functions, synthetic oracles.
 
 Numbers of the paper are read from reference-values.yaml (fixture ``reference_values``);
 the synthetic metrics below are ours and chosen so that each rule's outcome is known.
@@ -11,9 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from scararepro import claims
-from scararepro.model import nominal_params
-from scararepro.reference import load_reference
+from scararepro.core.model import nominal_params
+from scararepro.report import claims
+from scararepro.report.reference import load_reference
 
 
 def ok(iae: float, **kw) -> dict:

@@ -15,7 +15,7 @@ import yaml
 from conftest import write_experiment
 
 from scararepro.config import load_experiment
-from scararepro.storage import read_manifest, read_metrics
+from scararepro.results.storage import read_manifest, read_metrics
 
 DEFAULTS = {"timing": {"T": 0.2, "Ts": 0.001}}
 LONG = "a_rather_long_trial_name_that_a_narrow_table_would_cut_short"

@@ -10,8 +10,8 @@ import sys
 import numpy as np
 from conftest import write_experiment
 
-from scararepro.sim import SERIES_COLUMNS
-from scararepro.storage import read_manifest, read_metrics, read_series
+from scararepro.core.sim import SERIES_COLUMNS
+from scararepro.results.storage import read_manifest, read_metrics, read_series
 
 TRIALS = [
     {"name": "smc", "controller": {"kind": "smc"}},
@@ -28,7 +28,7 @@ def _run(cli, cfg, out, *extra):
 
 
 def test_run_writes_the_documented_layout_and_resumes(cli, tmp_path):
-    from scararepro.runner import trial_dirname
+    from scararepro.results.runner import trial_dirname
 
     cfg = write_experiment(tmp_path / "e.yaml", TRIALS, DEFAULTS, name="cli")
     out = tmp_path / "runs"
@@ -64,8 +64,8 @@ def test_run_writes_the_documented_layout_and_resumes(cli, tmp_path):
 
 def test_a_changed_config_is_refused_until_fresh(cli, tmp_path):
     """Issue 9: a stored trial of another config is never replaced silently."""
-    from scararepro.runner import trial_dirname
-    from scararepro.storage import ResultsError, StoredConfigDiffers
+    from scararepro.results.runner import trial_dirname
+    from scararepro.results.storage import ResultsError, StoredConfigDiffers
 
     cfg = write_experiment(tmp_path / "e.yaml", TRIALS, DEFAULTS, name="cli")
     out = tmp_path / "runs"

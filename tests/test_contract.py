@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from conftest import make_trial
 
-from scararepro.controllers import CONTROLLERS, SMC
-from scararepro.model import bias, mass_matrix, nominal_params
-from scararepro.saturation import SATURATIONS
-from scararepro.sim import simulate
-from scararepro.trajectories import reference_range
+from scararepro.core.controllers import CONTROLLERS, SMC
+from scararepro.core.model import bias, mass_matrix, nominal_params
+from scararepro.core.saturation import SATURATIONS
+from scararepro.core.sim import simulate
+from scararepro.core.trajectories import reference_range
 
 COMBOS = [(c, s) for c in sorted(CONTROLLERS) for s in sorted(SATURATIONS)]
 IDS = [f"{c}-{s}" for c, s in COMBOS]

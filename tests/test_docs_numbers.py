@@ -48,7 +48,7 @@ def as_printed(value: float, printed: str) -> str:
 
 def test_logs_doc_quotes_the_numbers_the_example_gives(tmp_path):
     from scararepro.config import load_experiment
-    from scararepro.runner import run_experiment
+    from scararepro.results.runner import run_experiment
 
     doc = logs_doc()
     m = QUOTE.search(doc.read_text(encoding="utf-8"))

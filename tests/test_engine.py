@@ -18,11 +18,11 @@ import numpy as np
 import pytest
 from conftest import make_trial
 
-from scararepro import engine, loop
-from scararepro import metrics as metrics_mod
-from scararepro.controllers import CONTROLLERS
-from scararepro.saturation import SATURATIONS
-from scararepro.sim import simulate as ref_simulate
+from scararepro.core import engine, loop
+from scararepro.core import metrics as metrics_mod
+from scararepro.core.controllers import CONTROLLERS
+from scararepro.core.saturation import SATURATIONS
+from scararepro.core.sim import simulate as ref_simulate
 
 IAE_RTOL = 1e-12  # the engine contract; see the module docstring
 SERIES_ATOL = 1e-10  # absolute, on O(1) quantities; see the module docstring
@@ -130,7 +130,7 @@ def test_u_max_actually_clips():
 
 def test_loop_fallback_counted_like_reference(monkeypatch):
     """A LOOP_DET_MIN above 1 forces the fallback at every sample where B != 0."""
-    import scararepro.controllers as ctl
+    import scararepro.core.controllers as ctl
 
     monkeypatch.setattr(ctl, "LOOP_DET_MIN", 1.0 + 1e-9)
     ref, fast = assert_equivalent(cfg_of(controller={"kind": "grnn"}))
@@ -181,7 +181,7 @@ def test_unknown_config_key_off_default_is_unsupported(monkeypatch):
 
 def test_auto_falls_back_for_an_observer_the_kernel_does_not_compile(monkeypatch):
     """Issue 10 defect: ``available`` said yes, then ``prepare`` raised EngineUnsupported."""
-    import scararepro.controllers as ctl
+    import scararepro.core.controllers as ctl
 
     class Shifted(ctl.NoObserver):  # an observer class the kernel has no branch for
         def terms(self, qbar):
@@ -207,7 +207,7 @@ def test_auto_fallback_for_an_uncompiled_observer_through_the_cli(cli, tmp_path,
 
     from conftest import write_experiment
 
-    import scararepro.controllers as ctl
+    import scararepro.core.controllers as ctl
 
     class Custom(ctl.NoObserver):
         pass
@@ -224,7 +224,7 @@ def test_auto_fallback_for_an_uncompiled_observer_through_the_cli(cli, tmp_path,
 
 def test_registry_codes_name_kernel_branches():
     """The engine codes of the registries are the kernel's branches (OBS_*, R_*)."""
-    import scararepro.controllers as ctl
+    import scararepro.core.controllers as ctl
 
     obs = {k: e.engine_code for k, e in ctl.CONTROLLERS.items()}
     assert obs == {"smc": engine.OBS_NONE, "grnn": engine.OBS_GRNN, "mlp": engine.OBS_MLP}
@@ -244,7 +244,7 @@ def test_known_keys_cover_the_schema():
 
 
 def test_numba_engine_refuses_an_uncompilable_saturation_in_one_line(monkeypatch):
-    from scararepro import saturation
+    from scararepro.core import saturation
 
     def plain(x):  # a Python function numba cannot call from compiled code
         return x
@@ -274,7 +274,7 @@ def test_full_50s_trial_fits_in_tens_of_megabytes():
 
 def test_cli_import_keeps_heavy_modules_out():
     code = (
-        "import sys, scararepro.cli; "
+        "import sys, scararepro.cli.app; "
         "print(','.join(m for m in ('matplotlib', 'weasyprint', 'dask', 'numba') "
         "if m in sys.modules))"
     )
@@ -289,7 +289,7 @@ def test_run_command_does_not_import_plotting_or_dask(tmp_path):
     cfg = write_experiment(tmp_path / "e.yaml", [{"name": "g", "controller": {"kind": "grnn"}}],
                            defaults={"timing": {"T": 0.05}})  # fmt: skip
     code = (
-        "import sys\nfrom scararepro.cli import app\n"
+        "import sys\nfrom scararepro.cli.app import app\n"
         f"try:\n    app(['run', {str(cfg)!r}, '--out', {str(tmp_path / 'runs')!r}])\n"
         "except SystemExit:\n    pass\n"
         "print('HEAVY=' + ','.join(m for m in ('matplotlib', 'weasyprint', 'dask') "

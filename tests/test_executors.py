@@ -9,14 +9,14 @@ import pandas as pd
 import pytest
 from test_sweep import write_spec
 
-from scararepro.executors import (
+from scararepro.sweeps.executors import (
     DaskExecutor,
     ExecutorError,
     LocalExecutor,
     SerialExecutor,
     make_executor,
 )
-from scararepro.sweep import SWEEP_TABLE, load_sweep, run_sweep
+from scararepro.sweeps.run import SWEEP_TABLE, load_sweep, run_sweep
 
 SPEC = {"grid": {"saturation.kind": ["tanh", "sat"]}, "replicates": 2}
 

@@ -12,10 +12,10 @@ import yaml
 from conftest import write_experiment
 from typer.testing import CliRunner
 
-from scararepro import logs
-from scararepro.cli import app
+from scararepro.cli.app import app
 from scararepro.config import load_experiment
-from scararepro.runner import run_experiment
+from scararepro.results import logs
+from scararepro.results.runner import run_experiment
 
 KINDS = ("smc", "grnn", "mlp")
 

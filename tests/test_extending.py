@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from conftest import write_experiment
 
-from scararepro import saturation
 from scararepro.config import load_experiment
+from scararepro.core import saturation
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -26,7 +26,7 @@ EXP1_HASHES = {
 }
 
 TOY = '''"""A toy saturation, all in one file: x / (1 + |x|)."""
-from scararepro.saturation import register
+from scararepro.core.saturation import register
 
 
 def soft_sign(x: float) -> float:

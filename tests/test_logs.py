@@ -15,11 +15,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from scararepro import logs, metrics, records
-from scararepro.cli import app
+from scararepro.cli.app import app
 from scararepro.config import ConfigError, LogTrialConfig, MetricsConfig, load_experiment
-from scararepro.model import forward_kinematics
-from scararepro.sim import SERIES_COLUMNS
+from scararepro.core import metrics
+from scararepro.core.model import forward_kinematics
+from scararepro.core.sim import SERIES_COLUMNS
+from scararepro.results import logs, records
 
 DATA = Path(__file__).resolve().parent / "data" / "logs"
 BAD = DATA / "bad"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from scararepro import metrics
+from scararepro.core import metrics
 
 A, W, B = 0.3, 2.0 * np.pi, 0.05  # e1 = A sin(W t) [rad], e2 = B t [rad]
 N_HALF = 6  # T = N_HALF half-periods, so the kinks of |sin| fall on grid nodes

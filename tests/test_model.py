@@ -1,4 +1,4 @@
-"""Oracle tests of scararepro.model: structure of M and C, the paper's constants, energy."""
+"""Oracle tests of scararepro.core.model: structure of M and C, the paper's constants, energy."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from conftest import make_trial
 
-from scararepro import model
-from scararepro.model import (
+from scararepro.core import model
+from scararepro.core.model import (
     coriolis_matrix,
     forward_dynamics,
     forward_kinematics,
@@ -18,7 +18,7 @@ from scararepro.model import (
     nominal_params,
     with_payload,
 )
-from scararepro.sim import plant_params, rk4_step
+from scararepro.core.sim import plant_params, rk4_step
 
 Q_GRID = [
     np.array([q1, q2])

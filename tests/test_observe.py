@@ -11,12 +11,12 @@ import pytest
 from conftest import write_experiment
 from typer.testing import CliRunner
 
-from scararepro.cli import app
+from scararepro.cli.app import app
 from scararepro.config import load_experiment
-from scararepro.export import export_run
-from scararepro.logs import read_log
-from scararepro.observe import replay
-from scararepro.runner import run_experiment
+from scararepro.results.export import export_run
+from scararepro.results.logs import read_log
+from scararepro.results.observe import replay
+from scararepro.results.runner import run_experiment
 
 SAMPLE = Path(__file__).resolve().parents[1] / "configs" / "examples" / "sample.csv"
 EXAMPLE = Path(__file__).resolve().parents[1] / "configs" / "examples" / "hardware-vs-sim.yaml"

@@ -14,9 +14,10 @@ import pytest
 import yaml
 from conftest import REPO, write_experiment
 
-from scararepro import packaged, report
-from scararepro.reference import ENV_VAR, load_reference, packaged_path
-from scararepro.reproduce import init_files
+from scararepro import packaged
+from scararepro.cli.reproduce import init_files
+from scararepro.report import build as report
+from scararepro.report.reference import ENV_VAR, load_reference, packaged_path
 
 SHARED_REFERENCE = REPO.parent / "shared" / "paper" / "reference-values.yaml"
 SHORT = {"timing": {"T": 1.0, "Ts": 0.002}, "plant": {"payload": {"mass": 1.0}}}
@@ -76,7 +77,7 @@ def test_hardware_vs_sim_runs_from_an_init_folder(cli, tmp_path, monkeypatch):
 def _paper_runs(tmp: Path) -> Path:
     """Short (T = 1 s) runs of both paper experiments, with the paper's trial names."""
     from scararepro.config import load_experiment
-    from scararepro.runner import run_experiment
+    from scararepro.results.runner import run_experiment
 
     out = tmp / "runs"
     for spec in report.PAPER_EXPERIMENTS:

@@ -1,4 +1,4 @@
-"""Structure tests of the paper's figures (scararepro.plots): axes, lines, labels, data.
+"""Structure tests of the paper's figures (scararepro.report.plots): axes, lines, labels, data.
 
 The series are synthetic, so each test knows what every line must hold (oracles), and
 no simulation is needed. Figures are plain matplotlib Figures (not registered with
@@ -16,9 +16,9 @@ import pytest
 from matplotlib.figure import Figure
 from matplotlib.text import Text
 
-from scararepro import figures, plots
-from scararepro.saturation import SATURATIONS
-from scararepro.sim import SERIES_COLUMNS
+from scararepro.core.saturation import SATURATIONS
+from scararepro.core.sim import SERIES_COLUMNS
+from scararepro.report import figures, plots
 
 DEG = 180.0 / np.pi
 

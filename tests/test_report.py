@@ -20,10 +20,12 @@ from pathlib import Path
 import pytest
 import yaml
 
-from scararepro import check_report, figures, report
-from scararepro.reference import ENV_VAR, ReferenceValuesError, load_reference
-from scararepro.runner import run_experiment, trial_dirname
-from scararepro.storage import ResultsError
+from scararepro.report import build as report
+from scararepro.report import check as check_report
+from scararepro.report import figures
+from scararepro.report.reference import ENV_VAR, ReferenceValuesError, load_reference
+from scararepro.results.runner import run_experiment, trial_dirname
+from scararepro.results.storage import ResultsError
 
 EVIL = "<script>alert(1)</script>"
 #: Relative error of a number printed with 6 significant digits (half a unit of the 6th).
@@ -59,7 +61,7 @@ def runs(tmp_path_factory) -> Path:
         {"name": "sin_atan", "saturation": {"kind": "sin_atan"}},
     ], out)  # fmt: skip
     _run(tmp, "other-smoke", SHORT, [{"name": "hw", "controller": {"kind": "smc"}}], out)
-    # stand in for a logged trial (written by scararepro.logs): only `source` differs
+    # stand in for a logged trial (written by scararepro.results.logs): only `source` differs
     mpath = out / "other-smoke" / "hw" / "metrics.json"
     m = json.loads(mpath.read_text())
     mpath.write_text(json.dumps({**m, "source": "log"}))
@@ -141,14 +143,14 @@ def test_every_figure_and_table_file_exists(built):
 
 
 def test_check_report_cli(built, tmp_path):
-    ok = subprocess.run([sys.executable, "-m", "scararepro.check_report", str(built)],
+    ok = subprocess.run([sys.executable, "-m", "scararepro.report.check", str(built)],
                         capture_output=True, text=True)  # fmt: skip
     assert ok.returncode == 0, ok.stderr
     broken = tmp_path / "r"
     shutil.copytree(built, broken)
     (broken / "figures" / "fig07.png").unlink()
     (broken / "tables" / "table2.tex").write_bytes(b"")
-    res = subprocess.run([sys.executable, "-m", "scararepro.check_report", str(broken)],
+    res = subprocess.run([sys.executable, "-m", "scararepro.report.check", str(broken)],
                          capture_output=True, text=True)  # fmt: skip
     assert res.returncode == 1
     assert "fig07.png" in res.stderr and "table2.tex" in res.stderr
@@ -264,7 +266,7 @@ def test_claims_and_audit_sections(built, runs):
 def test_figures_are_byte_identical_across_builds(built, runs, tmp_path):
     import matplotlib
 
-    from scararepro import plots
+    from scararepro.report import plots
 
     paper, _ = report.load_results(runs)
     variants = report._variants(paper["exp2-saturations"])
@@ -379,8 +381,9 @@ def test_without_paper_experiments_the_report_says_so(small_runs, tmp_path):
 
 # ----------------------------------------------------------------------------- wiring
 def test_run_does_not_import_matplotlib_or_weasyprint():
-    code = ("import sys, scararepro.cli, scararepro.runner, scararepro.console, scararepro.sim, "
-            "scararepro.report, scararepro.claims, scararepro.check_report; "
+    code = ("import sys, scararepro.cli.app, scararepro.results.runner, scararepro.cli.console, "
+            "scararepro.core.sim, scararepro.report.build, scararepro.report.claims, "
+            "scararepro.report.check; "
             "print([m for m in ('matplotlib', 'weasyprint') if m in sys.modules])")  # fmt: skip
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr

@@ -1,12 +1,12 @@
-"""metrics.json records: one builder (scararepro.records) for simulated, errored and logged
+"""metrics.json records: one builder (scararepro.results.records) for simulated, errored and logged
 trials, and the observer's weight drift (for the communication-faults study)."""
 
 import numpy as np
 import pytest
 
 from scararepro.config import TrialConfig
-from scararepro.records import error_record, log_record, sim_record
-from scararepro.sim import simulate
+from scararepro.core.sim import simulate
+from scararepro.results.records import error_record, log_record, sim_record
 
 
 @pytest.mark.parametrize("kind", ["smc", "grnn", "mlp"])
@@ -33,13 +33,13 @@ def test_every_record_has_the_same_identity_fields():
     """Simulated, errored and logged records share one schema head (one builder)."""
     from pathlib import Path
 
-    from scararepro import logs
     from scararepro.config import LogTrialConfig
+    from scararepro.results import logs
 
     cfg = TrialConfig.model_validate({"name": "s", "timing": {"T": 0.1}})
     sim = sim_record(cfg, simulate(cfg), "reference")
     err = error_record(cfg, "RuntimeError: boom")
-    sample = Path(logs.__file__).parent / "data" / "configs" / "examples" / "sample.csv"
+    sample = Path(logs.__file__).parents[1] / "data" / "configs" / "examples" / "sample.csv"
     lcfg = LogTrialConfig(name="l", source="log", path=str(sample))
     data = logs.read_trial_log(lcfg)
     log = log_record(lcfg, data, data.metrics)

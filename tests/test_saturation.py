@@ -1,4 +1,4 @@
-"""Registry contract of scararepro.saturation: every entry obeys the same properties."""
+"""Registry contract of scararepro.core.saturation: every entry obeys the same properties."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from scararepro import saturation
-from scararepro.saturation import SATURATIONS, register
+from scararepro.core import saturation
+from scararepro.core.saturation import SATURATIONS, register
 
 NAMES = sorted(SATURATIONS)
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)

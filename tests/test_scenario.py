@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from scararepro.config import load_experiment
-from scararepro.mismatch import delta_along_reference
+from scararepro.core.mismatch import delta_along_reference
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = [ROOT / "configs/paper/exp1-controllers.yaml", ROOT / "configs/paper/exp2-saturations.yaml"]

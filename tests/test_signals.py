@@ -19,7 +19,7 @@ import pandas as pd
 import pytest
 from test_sweep import write_spec
 
-from scararepro.executors import STOP_TIMEOUT_S, LocalExecutor
+from scararepro.sweeps.executors import STOP_TIMEOUT_S, LocalExecutor
 
 psutil = pytest.importorskip("psutil")
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
@@ -275,7 +275,7 @@ def test_workers_ignore_sigint():
 
 CANCEL_BIG = """
 import sys, time
-from scararepro.executors import LocalExecutor
+from scararepro.sweeps.executors import LocalExecutor
 
 def big(i):
     return b"x" * (8 << 20)  # larger than a pipe buffer: a reply is in flight at any time

@@ -9,12 +9,12 @@ import pytest
 from conftest import deep_update, make_trial
 from scipy.linalg import expm
 
-from scararepro import runner
-from scararepro.model import mass_matrix
-from scararepro.scenario import plant_params
-from scararepro.sim import simulate
-from scararepro.storage import read_series
-from scararepro.trajectories import reference
+from scararepro.core.model import mass_matrix
+from scararepro.core.scenario import plant_params
+from scararepro.core.sim import simulate
+from scararepro.core.trajectories import reference
+from scararepro.results import runner
+from scararepro.results.storage import read_series
 
 E0 = 0.002  # initial position error [rad], both joints
 # Slow Lissajous: the first joint-velocity reversals are at pi / (2 w) = 5.2 s and 2.6 s,

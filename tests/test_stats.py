@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as hst
 from scipy import stats as st
 
-from scararepro.stats import cohen_dz, holm, mean_ci, paired_test, pairwise, tost_p
+from scararepro.core.stats import cohen_dz, holm, mean_ci, paired_test, pairwise, tost_p
 
 RNG = np.random.default_rng(12345)
 

@@ -22,12 +22,11 @@ import pandas as pd
 import pytest
 from conftest import REPO, write_experiment
 
-from scararepro import metrics as metrics_mod
-from scararepro import storage
 from scararepro.config import load_experiment
-from scararepro.executors import SerialExecutor
-from scararepro.runner import run_experiment, trial_dirname
-from scararepro.storage import (
+from scararepro.core import metrics as metrics_mod
+from scararepro.results import storage
+from scararepro.results.runner import run_experiment, trial_dirname
+from scararepro.results.storage import (
     METRICS,
     SERIES,
     ResultsBusy,
@@ -37,6 +36,7 @@ from scararepro.storage import (
     read_series,
     results_lock,
 )
+from scararepro.sweeps.executors import SerialExecutor
 
 TRIALS = [
     {"name": "smc", "controller": {"kind": "smc"}},
@@ -154,7 +154,7 @@ def _killer(monkeypatch, die_at) -> dict:
     monkeypatch.setattr(
         storage, "write_parquet", hook("write_parquet", real["write_parquet"], lambda a: a[0])
     )
-    monkeypatch.setattr("scararepro.runner.write_json", storage.write_json)
+    monkeypatch.setattr("scararepro.results.runner.write_json", storage.write_json)
     monkeypatch.setattr(storage.os, "rename", hook("rename", real["rename"], lambda a: a[1]))
     monkeypatch.setattr(storage.os, "unlink", hook("unlink", real["unlink"], lambda a: a[0]))
     monkeypatch.setattr(storage.shutil, "rmtree", hook("rmtree", real["rmtree"], lambda a: a[0]))
@@ -303,7 +303,7 @@ def test_leftovers_of_a_killed_run_are_cleaned_and_a_trash_restored(tmp_path):
 # --------------------------------------------------------------------------- the lock
 _HOLD = """
 import os, sys, time
-from scararepro.storage import results_lock
+from scararepro.results.storage import results_lock
 with results_lock(sys.argv[1]):
     if len(sys.argv) > 2:  # a forked child that outlives us, like an orphaned worker
         if os.fork() == 0:
@@ -353,7 +353,7 @@ def test_second_writer_gets_one_line_and_the_folder_stays(tmp_path, cli):
             "wait or use another --out"
         )
         # report: a shared lock, refused while a writer holds the folder
-        from scararepro.report import load_experiment_results
+        from scararepro.report.build import load_experiment_results
 
         with pytest.raises(ResultsBusy, match=r"being written .* wait for it to finish"):
             load_experiment_results(d, with_series=False)
@@ -445,7 +445,7 @@ def _write_sweep(tmp_path: Path, store: bool = False, n: int = 2) -> Path:
 
 
 def test_sweep_does_not_claim_stored_trials_whose_folders_hold_other_files(tmp_path):
-    from scararepro.sweep import load_sweep, run_sweep
+    from scararepro.sweeps.run import load_sweep, run_sweep
 
     out = tmp_path / "runs"
     sw = load_sweep(_write_sweep(tmp_path, store=True, n=3))
@@ -474,7 +474,7 @@ def test_sweep_does_not_claim_stored_trials_whose_folders_hold_other_files(tmp_p
 
 
 def test_sweep_with_a_differing_config_is_refused(tmp_path):
-    from scararepro.sweep import load_sweep, run_sweep
+    from scararepro.sweeps.run import load_sweep, run_sweep
 
     out = tmp_path / "runs"
     f = _write_sweep(tmp_path)

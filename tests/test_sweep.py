@@ -15,9 +15,9 @@ import pytest
 import yaml
 
 from scararepro.config import ConfigError, TrialConfig
-from scararepro.executors import SerialExecutor
-from scararepro.storage import read_json
-from scararepro.sweep import SWEEP_TABLE, SweepSpec, load_sweep, run_sweep, sweep_points
+from scararepro.results.storage import read_json
+from scararepro.sweeps.executors import SerialExecutor
+from scararepro.sweeps.run import SWEEP_TABLE, SweepSpec, load_sweep, run_sweep, sweep_points
 
 T_SHORT = 0.3  # [s] trial length of every sweep test (300 samples)
 
@@ -247,8 +247,8 @@ def test_run_writes_tidy_table_and_manifest(tmp_path):
 
 def test_metrics_equal_a_plain_run(tmp_path):
     """A sweep trial's IAE is the runner's IAE for the same config (same loop, same seed)."""
-    from scararepro.records import sim_record
-    from scararepro.sim import simulate
+    from scararepro.core.sim import simulate
+    from scararepro.results.records import sim_record
 
     f = write_spec(tmp_path / "s.yaml", {"grid": {"controller.gains.b2": [3.0]}})
     sw = load_sweep(f)
@@ -295,7 +295,7 @@ def test_interrupt_keeps_finished_trials_then_resumes(tmp_path):
 
 
 def test_diverged_and_error_trials_are_recorded_and_do_not_stop(tmp_path, monkeypatch):
-    from scararepro import loop
+    from scararepro.core import loop
 
     f = write_spec(
         tmp_path / "s.yaml",

@@ -9,8 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from scararepro.report_sweep import render
-from scararepro.storage import write_json, write_parquet
+from scararepro.report.sweep_section import render
+from scararepro.results.storage import write_json, write_parquet
 
 N_REP = 30  # replicates per level (the report's minimum for a conclusive comparison)
 
@@ -94,7 +94,7 @@ def test_structure_escaping_and_determinism(tmp_path):
 
 
 def test_band_figure_has_one_line_per_variant(tmp_path):
-    from scararepro.report_sweep import _band_figure
+    from scararepro.report.sweep_section import _band_figure
 
     df = pd.read_parquet(fake_sweep(tmp_path / "runs") / "sweep.parquet")
     fig = _band_figure(df, "controller.gains.b2", ["variant", "saturation.kind"], "t")
@@ -112,8 +112,8 @@ def test_real_sweep_renders_and_the_report_loader_accepts_it(tmp_path):
     """End to end on a tiny real sweep; report.load_results must leave it alone."""
     from test_sweep import write_spec
 
-    from scararepro.executors import SerialExecutor
-    from scararepro.sweep import load_sweep, run_sweep
+    from scararepro.sweeps.executors import SerialExecutor
+    from scararepro.sweeps.run import load_sweep, run_sweep
 
     for store in (False, True):
         sub = f"runs{int(store)}"
@@ -124,7 +124,7 @@ def test_real_sweep_renders_and_the_report_loader_accepts_it(tmp_path):
         run_sweep(load_sweep(f), tmp_path / sub, executor=SerialExecutor(), engine="reference")
         h = render(tmp_path / sub, tmp_path / "fig")
         assert "Saturation comparison" in h and "Caution: 3 replicates" in h
-        report = pytest.importorskip("scararepro.report")
+        report = pytest.importorskip("scararepro.report.build")
         paper, other = report.load_results(tmp_path / sub)
         assert paper == {} and other == []  # sweeps are the Sweeps section's, not "Other runs"
 
@@ -195,8 +195,8 @@ def test_pooled_similarity_that_fails_at_some_values_is_not_called_whole_sweep(t
 def test_iae_intervals_never_go_below_zero(tmp_path):
     """A skewed IAE sample (one large value) has a t-interval below 0; the report's
     bootstrap interval, in the tables and the band figure, stays >= 0."""
-    from scararepro.report_sweep import _band_figure
-    from scararepro.stats import bootstrap_mean_ci, mean_ci
+    from scararepro.core.stats import bootstrap_mean_ci, mean_ci
+    from scararepro.report.sweep_section import _band_figure
 
     x = [0.1, 0.2, 0.1, 0.15, 40.0]
     assert mean_ci(x).low < 0 <= bootstrap_mean_ci(x).low

@@ -7,7 +7,7 @@ import pytest
 from pydantic import ValidationError
 
 from scararepro.config import ControllerConfig, RobustAdaptation, TrialConfig
-from scararepro.controllers import SMC, GRNNObserver, MLPObserver, adapt
+from scararepro.core.controllers import SMC, GRNNObserver, MLPObserver, adapt
 
 LO = np.array([-0.5, 0.8, -0.4, -0.6])  # [rad, rad, rad/s, rad/s] observer input range
 HI = np.array([0.5, 1.6, 0.4, 0.6])
@@ -104,7 +104,7 @@ def test_config_validation_and_hash_stability():
 
 
 def test_a_robust_trial_runs_in_the_loop():
-    from scararepro.sim import simulate
+    from scararepro.core.sim import simulate
 
     cfg = TrialConfig(
         name="t", timing={"T": 0.3},

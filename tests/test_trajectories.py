@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from scararepro.config import CartesianLissajous, JointLissajous
-from scararepro.model import forward_kinematics
-from scararepro.trajectories import inverse_kinematics, reference, reference_range
+from scararepro.core.model import forward_kinematics
+from scararepro.core.trajectories import inverse_kinematics, reference, reference_range
 
 SMOOTH = {"smooth_start": {"duration": 1.5}}
 CASES = {

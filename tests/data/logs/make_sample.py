@@ -9,8 +9,8 @@ import tempfile
 from pathlib import Path
 
 from scararepro.config import load_experiment
-from scararepro.export import export_run
-from scararepro.runner import run_trial
+from scararepro.results.export import export_run
+from scararepro.results.runner import run_trial
 
 ROOT = Path(__file__).resolve().parents[3]
 CONFIG = ROOT / "configs" / "examples" / "hardware-vs-sim.yaml"

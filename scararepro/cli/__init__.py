@@ -1,0 +1,1 @@
+"""The command line: the typer app, terminal output, and the packaged reproduction."""

@@ -1,0 +1,978 @@
+"""Fast closed loop: the equations of :func:`scararepro.core.sim.simulate`, compiled with numba.
+
+This module is a second implementation of the reference loop (``sim.simulate`` with
+``controllers.SMC`` and its ``NoObserver`` / ``GRNNObserver`` / ``MLPObserver``), written
+as scalar code in one ``@njit(cache=True)`` kernel, :func:`_run`. ``sim.py`` and this
+module are peers over :mod:`scararepro.core.scenario` (true plant, sample grid and reference,
+fault mask, result layout). Everything that is not the per-sample recursion is done in
+Python with the reference's own code and passed in as arrays:
+
+* the reference trajectory on the sample grid (``scenario.reference_arrays``, kept per
+  process for trials that share a trajectory);
+* the observer's structure (GRNN centres, origins, scales; MLP initial weights and
+  feature scale) read from an ``SMC`` built exactly as the reference builds it;
+* the measurement noise, drawn with ``numpy.random.default_rng(seed)`` as a
+  ``(K + 1, 4)`` array: the reference draws one ``standard_normal(4)`` per measurement
+  taken, the same stream; the kernel consumes one row per measurement taken;
+* the communication-fault mask, ``scenario.fault_mask``;
+* the two saturations, as compiled first-class functions: each registry entry of
+  :mod:`scararepro.core.saturation` gives a scalar form that is compiled here as it is
+  (:func:`compiled_saturation`), so a newly registered saturation runs compiled too.
+
+The variants' codes come from their registries (``controllers.CONTROLLERS[...]
+.engine_code``, ``ROBUST_LAWS``, ``LAW_FORMS``, ``LOOPS``); the kernel's branches are the
+``OBS_*`` / ``R_*`` constants below, which ``tests/test_engine.py`` holds to them.
+
+The contract is ``tests/test_engine.py``: IAE equal to the reference's to 1e-12 relative
+and series to 1e-10 absolute, for every controller x saturation x law form x loop mode
+and every option. The two implementations differ only in the summation order inside
+numpy's matmul / einsum / BLAS (the kernel uses plain loops), a few ulp per sample.
+
+What the kernel does not implement (a controller kind with ``engine_code=None``, a
+saturation without a scalar form or whose scalar form numba cannot compile, a config key
+added to the schema after this module and set away from its default) is reported by
+:func:`check_supported`, the one test used by :func:`available` and :func:`prepare`;
+:func:`run` (the one place that chooses the loop) then falls back to the reference with
+``engine="auto"`` and raises :class:`EngineUnsupported` (one line) with ``"numba"``.
+
+Cost. Compilation is cached on disk (``__pycache__``): the first use in a checkout
+compiles the kernel in ~5-8 s (and each saturation in ~0.1 s); later processes load it
+in ~0.5 s (plus ~0.5 s to import numba). Warm, one sample of the paper's GRNN-SMC (45
+neurons) takes ~1 us, like the same loop in C at ``gcc -O2``.
+
+Memory: a trial holds its series, ``(K + 1) x 14`` float64 plus the reference
+``(K + 1) x 7``: a 50 s trial at 1 kHz is 50 001 x 21 x 8 B = 8.4 MB (the returned
+:class:`~scararepro.core.scenario.SimResult` arrays are 7.6 MB).
+
+Examples
+--------
+>>> from scararepro.config import TrialConfig
+>>> cfg = TrialConfig(name="demo", timing={"T": 0.05})
+>>> res = simulate(cfg)
+>>> res.status, res.e.shape
+('ok', (51, 2))
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any, get_args
+
+import numpy as np
+from numba import cfunc, njit, types
+from pydantic import BaseModel
+
+from scararepro.config import TrialConfig
+from scararepro.core import controllers as ctl
+from scararepro.core import saturation as satmod
+from scararepro.core.scenario import SimResult, fault_mask, plant_params, reference_arrays
+
+
+class EngineUnsupported(Exception):
+    """The compiled engine cannot run this config; ``str()`` is one line saying why."""
+
+
+# ----------------------------------------------------------------------------- slots
+# Float parameters of one trial (array ``fp``).
+F_TS = 0  # sample time Ts [s]
+F_H = 1  # RK4 step Ts / substeps [s]
+F_ALPHA = 2  # alpha_1, alpha_2 (2 slots) [1/s]
+F_XI = 4  # xi_1, xi_2 (2 slots)
+F_B1 = 6
+F_B2 = 7
+F_B3 = 8
+F_B4 = 9
+F_TCHANGE = 10  # payload change time [s] (inf: none)
+F_UMAX = 11  # actuator limit (used when I_UMAX)
+F_DQMAX = 12  # divergence bound on |dq_i| [rad/s]
+F_QSTD = 13  # noise std [rad]
+F_DQSTD = 14  # noise std [rad/s]
+F_QSTEP = 15  # quantisation [rad]
+F_DQSTEP = 16  # quantisation [rad/s]
+F_SPREAD = 17  # GRNN spread [grid spacings]
+F_HGAIN = 18  # MLP hidden-layer gain
+F_Q0 = 19  # initial q (2 slots) [rad]
+F_DQ0 = 21  # initial dq (2 slots) [rad/s]
+F_INOFF = 23  # observer input offset (4): GRNN origin / MLP mid
+F_INSCALE = 27  # observer input scale (4): GRNN spacing / MLP half-range
+F_CHIOFF = 31  # GRNN chi origin (2)
+F_CHISCALE = 33  # GRNN chi spacing (2)
+F_DETMIN = 35  # controllers.LOOP_DET_MIN (passed at run time, not frozen in the cache)
+F_FSCALE = 36  # MLP feature scale (MLPObserver.feature_scale)
+F_RSIGMA = 37  # robust adaptation: sigma-modification leakage [1/s]
+F_RNU = 38  # robust adaptation: e-modification gain
+F_RD0 = 39  # robust adaptation: dead zone on max |r_i| [rad/s]
+F_RBOUND = 40  # robust adaptation: projection bound on ||W||_F
+NF = 41
+
+# Integer parameters (array ``ip``).
+I_K = 0  # K = round(T / Ts)
+I_SUB = 1  # RK4 substeps per sample
+I_OBS = 2  # observer: ControllerKind.engine_code (OBS_* below)
+I_SAT = 3  # saturation of the law: Saturation.code (the C benchmark's SAT_*)
+I_ASAT = 4  # saturation of the adaptation signal (same codes)
+I_LAW = 5  # controllers.LAW_FORMS[...].engine_code: 0 paper, 1 textbook
+I_LOOP = 6  # controllers.LOOPS[...].engine_code: 0 solve, 1 previous
+I_DIAG = 7  # GRNN input_coupling diagonal
+I_NOISE = 8  # noise enabled (the noise array has K + 1 rows)
+I_UMAX = 9  # u_max enabled
+I_STALE = 10  # faults hold the measurement (1) or the command (0)
+I_ROBUST = 11  # robust adaptation: controllers.ROBUST_LAWS[...].engine_code (R_* below)
+NI = 12
+
+#: The kernel's observer branches; ``ControllerKind.engine_code`` names one of them.
+OBS_NONE, OBS_GRNN, OBS_MLP = 0, 1, 2
+#: The kernel's robust-adaptation branches; ``RobustLaw.engine_code`` names one of them.
+R_NONE, R_SIGMA, R_EMOD, R_DEADZONE, R_PROJECTION = 0, 1, 2, 3, 4
+
+# Rows of the parameter matrix ``arm`` (3 x 11): controller model, plant before, after.
+ARM_FIELDS = ("a", "b", "d", "c11", "c12", "c21", "v1", "v2", "fc1", "fc2", "coulomb_width")
+
+#: Series columns written by the kernel, in order.
+KERNEL_COLUMNS = (
+    "q1", "q2", "dq1", "dq2", "e1", "e2", "r1", "r2", "u1", "u2",
+    "delta_hat1", "delta_hat2", "w_norm_a", "w_norm_b",
+)  # fmt: skip
+NCOL = len(KERNEL_COLUMNS)
+
+#: Status codes of the kernel.
+OK, NONFINITE_U, NONFINITE_STATE, DQ_MAX = 0, 1, 2, 3
+
+#: Values of the schema's ``Literal`` options that the kernel implements.
+KNOWN_CHOICES = {
+    ("controller", "adaptation_signal"): ("saturation", "sin_atan"),
+    ("controller", "grnn", "input_coupling"): ("full", "diagonal"),
+    ("faults", "target"): ("measurement", "command"),
+}
+
+#: Config keys whose effect the kernel implements (a key path, or a subtree's root),
+#: besides the sections of the registered observers (:func:`known_keys`). A key added to
+#: the schema later runs here only while it has its default value.
+KNOWN_KEYS = frozenset(
+    {
+        "name", "notes", "source", "metrics",
+        "controller.adaptation_signal", "controller.gains.alpha", "controller.gains.b1",
+        "controller.gains.b2", "controller.gains.b3", "controller.gains.b4",
+        "controller.gains.xi", "controller.kind",
+        "controller.law_form", "controller.loop", "controller.model_coriolis",
+        "controller.robust",
+        "plant.coriolis", "plant.dq_max", "plant.friction.coulomb_scale",
+        "plant.friction.coulomb_width", "plant.friction.viscous_scale", "plant.inertia_scale",
+        "plant.link_lengths", "plant.noise.dq_std", "plant.noise.q_std", "plant.payload.change",
+        "plant.payload.mass", "plant.quantisation.dq_step", "plant.quantisation.q_step",
+        "plant.u_max", "saturation.kind", "timing.T", "timing.Ts", "timing.seed",
+        "timing.substeps", "trajectory.amplitude", "trajectory.centre", "trajectory.elbow",
+        "trajectory.initial_error", "trajectory.initial_velocity_error",
+        "trajectory.link_lengths", "trajectory.omega", "trajectory.phase",
+        "trajectory.smooth_start", "trajectory.space", "faults.rate", "faults.hold_samples",
+        "faults.target", "faults.seed",
+    }
+)  # fmt: skip
+
+
+def known_keys() -> frozenset[str]:
+    """:data:`KNOWN_KEYS` plus ``controller.<section>`` of every registered observer.
+
+    A compiled observer's section is implemented by the kernel; an uncompiled one's only
+    matters when its ``kind`` is chosen, which :func:`check_supported` refuses already.
+    """
+    sections = {f"controller.{e.section}" for e in ctl.CONTROLLERS.values() if e.section}
+    return KNOWN_KEYS | sections
+
+
+# ----------------------------------------------------------------------------- kernel
+@njit(cache=True)
+def _pw_block(a, lo, n):
+    """numpy's pairwise-sum leaf for ``n <= 128`` (8 accumulators), exact order."""
+    if n < 8:
+        res = 0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - (n % 8):
+        j = lo + i
+        r0 += a[j]
+        r1 += a[j + 1]
+        r2 += a[j + 2]
+        r3 += a[j + 3]
+        r4 += a[j + 4]
+        r5 += a[j + 5]
+        r6 += a[j + 6]
+        r7 += a[j + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def _pairwise_sum(a, lo, n):
+    """``a[lo:lo + n].sum()`` in numpy's exact pairwise order (8 accumulators, block 128).
+
+    The recursion ``sum(left n2) + sum(rest)``, ``n2 = n // 2 - (n // 2) % 8``, runs on an
+    explicit stack (numba's on-disk cache of recursive functions is not reliable).
+    """
+    if n <= 128:
+        return _pw_block(a, lo, n)
+    st_lo = np.empty(192, dtype=np.int64)
+    st_n = np.empty(192, dtype=np.int64)  # -1 marks "add the top two values"
+    vals = np.empty(96)
+    sp = 0
+    nv = 0
+    st_lo[0] = lo
+    st_n[0] = n
+    sp = 1
+    while sp > 0:
+        sp -= 1
+        clo = st_lo[sp]
+        cn = st_n[sp]
+        if cn < 0:
+            vals[nv - 2] = vals[nv - 2] + vals[nv - 1]
+            nv -= 1
+        elif cn <= 128:
+            vals[nv] = _pw_block(a, clo, cn)
+            nv += 1
+        else:
+            n2 = cn // 2
+            n2 -= n2 % 8
+            st_n[sp] = -1
+            st_lo[sp + 1] = clo + n2
+            st_n[sp + 1] = cn - n2
+            st_lo[sp + 2] = clo
+            st_n[sp + 2] = n2
+            sp += 3
+    return vals[0]
+
+
+@njit(cache=True)
+def _norm_gauss(x, cen, spread, out):
+    """Normalised Gaussians of the scaled input ``x`` at ``cen`` into ``out`` (eq. 19)."""
+    n, dim = cen.shape
+    den = 2.0 * spread * spread
+    zmax = -np.inf
+    for k in range(n):
+        d = cen[k, 0] - x[0]
+        d2 = d * d
+        for j in range(1, dim):
+            d = cen[k, j] - x[j]
+            d2 += d * d
+        z = -d2 / den
+        out[k] = z
+        if z > zmax:
+            zmax = z
+    for k in range(n):
+        out[k] = math.exp(out[k] - zmax)
+    s = _pairwise_sum(out, 0, n)
+    for k in range(n):
+        out[k] = out[k] / s
+
+
+@njit(cache=True)
+def _project(w, bound):
+    """Scale ``w`` back onto ``||w||_2 <= bound`` in place (projection modification)."""
+    n2 = 0.0
+    for k in range(w.shape[0]):
+        n2 += w[k] * w[k]
+    n = math.sqrt(n2)
+    if n > bound:
+        f = bound / n
+        for k in range(w.shape[0]):
+            w[k] *= f
+
+
+@njit(cache=True)
+def _sign(x):
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return x  # 0.0, -0.0 or nan, as numpy.sign
+
+
+@njit(cache=True)
+def _bias(q1, dq0, dq1, p):
+    """``N(q, dq) = C(q, dq) dq + f(dq)`` for parameter row ``p`` (model.bias)."""
+    s2 = math.sin(q1)
+    c00 = p[3] * s2 * dq1
+    c01 = p[4] * s2 * (dq0 + dq1)
+    c10 = p[5] * s2 * dq0
+    w = p[10]
+    if w > 0.0:
+        g0 = math.tanh(dq0 / w)
+        g1 = math.tanh(dq1 / w)
+    else:
+        g0 = _sign(dq0)
+        g1 = _sign(dq1)
+    n0 = (c00 * dq0 + c01 * dq1) + (p[6] * dq0 + p[8] * g0)
+    n1 = (c10 * dq0 + 0.0 * dq1) + (p[7] * dq1 + p[9] * g1)
+    return n0, n1
+
+
+@njit(cache=True)
+def _mass(q1, p):
+    c2 = math.cos(q1)
+    return p[0] + 2.0 * p[1] * c2, p[2] + p[1] * c2, p[2]
+
+
+@njit(cache=True)
+def _fdyn(q0, q1, dq0, dq1, u0, u1, p):
+    """``ddq = M(q)^-1 (u - N(q, dq))`` (model.forward_dynamics)."""
+    m00, m01, m11 = _mass(q1, p)
+    n0, n1 = _bias(q1, dq0, dq1, p)
+    r0 = u0 - n0
+    r1 = u1 - n1
+    det = m00 * m11 - m01 * m01
+    return (m11 * r0 - m01 * r1) / det, (-m01 * r0 + m00 * r1) / det
+
+
+@njit(cache=True)
+def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, sat, asat, ser):
+    """One trial; writes one row of ``ser`` (:data:`KERNEL_COLUMNS`) per sample.
+
+    ``sat`` and ``asat`` are the saturations of the law and of the adaptation signal,
+    compiled first-class functions ``float64(float64)`` (:func:`compiled_saturation`).
+
+    ``noise`` has a row per measurement taken (the reference draws only then); ``fault``
+    is ``sim.fault_mask`` as int8, or empty when faults are off.
+
+    Returns ``(code, last, fallbacks, dq_abs_max)``: ``last`` samples were recorded.
+    """
+    kk = ip[I_K]
+    sub = ip[I_SUB]
+    kind = ip[I_OBS]
+    textbook = ip[I_LAW] == 1
+    solve = ip[I_LOOP] == 0
+    diag = ip[I_DIAG] == 1
+    noisy = ip[I_NOISE] == 1
+    clip = ip[I_UMAX] == 1
+    ts = fp[F_TS]
+    h = fp[F_H]
+    al0, al1 = fp[F_ALPHA], fp[F_ALPHA + 1]
+    xi0, xi1 = fp[F_XI], fp[F_XI + 1]
+    b1, b2, b3, b4 = fp[F_B1], fp[F_B2], fp[F_B3], fp[F_B4]
+    t_change = fp[F_TCHANGE]
+    umax = fp[F_UMAX]
+    dq_max = fp[F_DQMAX]
+    q_std, dq_std = fp[F_QSTD], fp[F_DQSTD]
+    q_step, dq_step = fp[F_QSTEP], fp[F_DQSTEP]
+    spread = fp[F_SPREAD]
+    hgain = fp[F_HGAIN]
+    detmin = fp[F_DETMIN]
+    fscale = fp[F_FSCALE]
+    rkind = ip[I_ROBUST]
+    rsigma, rnu, rd0, rbound = fp[F_RSIGMA], fp[F_RNU], fp[F_RD0], fp[F_RBOUND]
+    model = arm[0]
+    if kind == OBS_GRNN:
+        na = cen.shape[0]
+        nb = chi_cen.shape[0]
+    elif kind == OBS_MLP:
+        na = w1_0.shape[0]
+        nb = na
+    else:
+        na = 0
+        nb = 0
+    wa = np.zeros((na, 2))
+    wb = np.zeros((nb, 2, 2))
+    psi = np.empty(na)
+    chi = np.empty(nb)
+    w1 = w1_0.copy()
+    cb = c_0.copy()
+    x = np.empty(4)
+    xc = np.empty(2)
+    dh = np.empty(na)
+    hq = 0.5 * h
+    h6 = h / 6.0
+    g3 = ts * b3
+    g4 = ts * b4
+    gh = ts * hgain
+
+    q0, q1 = fp[F_Q0], fp[F_Q0 + 1]
+    dq0, dq1 = fp[F_DQ0], fp[F_DQ0 + 1]
+    up0 = 0.0
+    up1 = 0.0
+    code = OK
+    last = kk + 1
+    fallbacks = 0
+    dqv = 0.0
+    faults = fault.shape[0] > 0
+    stale_meas = ip[I_STALE] == 1
+    n_meas = 0
+    qm0, qm1, dqm0, dqm1 = q0, q1, dq0, dq1
+    us0 = 0.0
+    us1 = 0.0
+    for k in range(kk + 1):
+        faulty = faults and fault[k] != 0
+        # 1. measurement (a stale-measurement fault keeps the last one received)
+        if not (faulty and stale_meas):
+            qm0, qm1, dqm0, dqm1 = q0, q1, dq0, dq1
+            if noisy:
+                qm0 = qm0 + q_std * noise[n_meas, 0]
+                qm1 = qm1 + q_std * noise[n_meas, 1]
+                dqm0 = dqm0 + dq_std * noise[n_meas, 2]
+                dqm1 = dqm1 + dq_std * noise[n_meas, 3]
+            n_meas += 1
+            if q_step > 0.0:
+                qm0 = np.rint(qm0 / q_step) * q_step
+                qm1 = np.rint(qm1 / q_step) * q_step
+            if dq_step > 0.0:
+                dqm0 = np.rint(dqm0 / dq_step) * dq_step
+                dqm1 = np.rint(dqm1 / dq_step) * dq_step
+        # 2. errors (eqs. 5-6)
+        e0 = qm0 - qr[k, 0]
+        e1 = qm1 - qr[k, 1]
+        de0 = dqm0 - dqr[k, 0]
+        de1 = dqm1 - dqr[k, 1]
+        r0 = de0 + al0 * e0
+        r1 = de1 + al1 * e1
+        # 3. control law (eq. 13)
+        acc0 = ddqr[k, 0] - b1 * sat(b2 * r0) - xi0 * _sign(r0)
+        acc1 = ddqr[k, 1] - b1 * sat(b2 * r1) - xi1 * _sign(r1)
+        if textbook:
+            acc0 = acc0 - al0 * de0
+            acc1 = acc1 - al1 * de1
+        m00, m01, m11 = _mass(qm1, model)
+        n0, n1 = _bias(qm1, dqm0, dqm1, model)
+        v0 = n0 + (m00 * acc0 + m01 * acc1)
+        v1 = n1 + (m01 * acc0 + m11 * acc1)
+        # observer terms delta^ = a + B u
+        a0 = 0.0
+        a1 = 0.0
+        bb00 = 0.0
+        bb01 = 0.0
+        bb10 = 0.0
+        bb11 = 0.0
+        if kind == OBS_GRNN:
+            x[0] = (qm0 - fp[F_INOFF]) / fp[F_INSCALE]
+            x[1] = (qm1 - fp[F_INOFF + 1]) / fp[F_INSCALE + 1]
+            x[2] = (dqm0 - fp[F_INOFF + 2]) / fp[F_INSCALE + 2]
+            x[3] = (dqm1 - fp[F_INOFF + 3]) / fp[F_INSCALE + 3]
+            xc[0] = (qm0 - fp[F_CHIOFF]) / fp[F_CHISCALE]
+            xc[1] = (qm1 - fp[F_CHIOFF + 1]) / fp[F_CHISCALE + 1]
+            _norm_gauss(x, cen, spread, psi)
+            _norm_gauss(xc, chi_cen, spread, chi)
+        elif kind == OBS_MLP:
+            x[0] = (qm0 - fp[F_INOFF]) / fp[F_INSCALE]
+            x[1] = (qm1 - fp[F_INOFF + 1]) / fp[F_INSCALE + 1]
+            x[2] = (dqm0 - fp[F_INOFF + 2]) / fp[F_INSCALE + 2]
+            x[3] = (dqm1 - fp[F_INOFF + 3]) / fp[F_INSCALE + 3]
+            for j in range(na):
+                pre = w1[j, 0] * x[0] + w1[j, 1] * x[1] + w1[j, 2] * x[2] + w1[j, 3] * x[3]
+                psi[j] = math.tanh(pre + cb[j]) * fscale
+                chi[j] = psi[j]
+        for j in range(na):
+            a0 += wa[j, 0] * psi[j]
+            a1 += wa[j, 1] * psi[j]
+        for j in range(nb):
+            c = chi[j]
+            bb00 += c * wb[j, 0, 0]
+            bb01 += c * wb[j, 0, 1]
+            bb10 += c * wb[j, 1, 0]
+            bb11 += c * wb[j, 1, 1]
+        if diag and kind == OBS_GRNN:
+            bb01 = 0.0
+            bb10 = 0.0
+        # the algebraic loop u <-> delta^
+        fallback = not solve
+        u0 = u1 = dh0 = dh1 = 0.0
+        if solve:
+            k00 = 1.0 + (m00 * bb00 + m01 * bb10)
+            k01 = 0.0 + (m00 * bb01 + m01 * bb11)
+            k10 = 0.0 + (m01 * bb00 + m11 * bb10)
+            k11 = 1.0 + (m01 * bb01 + m11 * bb11)
+            det = k00 * k11 - k01 * k10
+            if abs(det) >= detmin:
+                rh0 = v0 - (m00 * a0 + m01 * a1)
+                rh1 = v1 - (m01 * a0 + m11 * a1)
+                u0 = (k11 * rh0 - k01 * rh1) / det
+                u1 = (-k10 * rh0 + k00 * rh1) / det
+                dh0 = a0 + (bb00 * u0 + bb01 * u1)
+                dh1 = a1 + (bb10 * u0 + bb11 * u1)
+            else:
+                fallback = True
+                fallbacks += 1
+        if fallback:
+            dh0 = a0 + (bb00 * up0 + bb01 * up1)
+            dh1 = a1 + (bb10 * up0 + bb11 * up1)
+            u0 = v0 - (m00 * dh0 + m01 * dh1)
+            u1 = v1 - (m01 * dh0 + m11 * dh1)
+        # adaptation (eqs. 29-30, forward Euler), with the unclipped u, and the robust
+        # modification of config.RobustAdaptation (controllers.adapt)
+        s0 = asat(b2 * r0)
+        s1 = asat(b2 * r1)
+        if not (rkind == R_DEADZONE and abs(r0) < rd0 and abs(r1) < rd0):
+            if kind == OBS_MLP:
+                for j in range(na):
+                    dh[j] = (wa[j, 0] * s0 + wa[j, 1] * s1) + (
+                        wb[j, 0, 0] * s0 * u0
+                        + wb[j, 0, 1] * s0 * u1
+                        + wb[j, 1, 0] * s1 * u0
+                        + wb[j, 1, 1] * s1 * u1
+                    )
+            leak_a = 0.0
+            leak_b = 0.0
+            if rkind == R_SIGMA:
+                leak_a = g3 * rsigma
+                leak_b = g4 * rsigma
+            elif rkind == R_EMOD:
+                ns = math.sqrt(s0 * s0 + s1 * s1)
+                leak_a = g3 * rnu * ns
+                leak_b = g4 * rnu * ns
+            leaky = rkind == R_SIGMA or rkind == R_EMOD
+            for j in range(na):
+                st0 = g3 * (psi[j] * s0)
+                st1 = g3 * (psi[j] * s1)
+                if leaky:
+                    wa[j, 0] += st0 - leak_a * wa[j, 0]
+                    wa[j, 1] += st1 - leak_a * wa[j, 1]
+                else:
+                    wa[j, 0] += st0
+                    wa[j, 1] += st1
+            offdiag = not (diag and kind == OBS_GRNN)
+            for j in range(nb):
+                c = chi[j]
+                st00 = g4 * (c * s0 * u0)
+                st11 = g4 * (c * s1 * u1)
+                st01 = g4 * (c * s0 * u1) if offdiag else 0.0
+                st10 = g4 * (c * s1 * u0) if offdiag else 0.0
+                if leaky:
+                    wb[j, 0, 0] += st00 - leak_b * wb[j, 0, 0]
+                    wb[j, 0, 1] += st01 - leak_b * wb[j, 0, 1]
+                    wb[j, 1, 0] += st10 - leak_b * wb[j, 1, 0]
+                    wb[j, 1, 1] += st11 - leak_b * wb[j, 1, 1]
+                else:
+                    wb[j, 0, 0] += st00
+                    wb[j, 0, 1] += st01
+                    wb[j, 1, 0] += st10
+                    wb[j, 1, 1] += st11
+            if rkind == R_PROJECTION:
+                _project(wa.reshape(na * 2), rbound)
+                _project(wb.reshape(nb * 4), rbound)
+            if kind == OBS_MLP and hgain > 0.0:
+                for j in range(na):
+                    th = psi[j] / fscale  # the unscaled tanh, as the reference recovers it
+                    g = gh * dh[j] * fscale * (1.0 - th * th)
+                    for i in range(4):
+                        w1[j, i] += g * x[i]
+                    cb[j] += g
+        up0 = u0
+        up1 = u1
+        if clip:
+            if u0 > umax:
+                u0 = umax
+            elif u0 < -umax:
+                u0 = -umax
+            if u1 > umax:
+                u1 = umax
+            elif u1 < -umax:
+                u1 = -umax
+        if faulty and not stale_meas:  # the command is lost: the drive keeps the last one
+            u0 = us0
+            u1 = us1
+        us0 = u0
+        us1 = u1
+        # 4. record
+        na2 = 0.0
+        for j in range(na):
+            na2 += wa[j, 0] * wa[j, 0] + wa[j, 1] * wa[j, 1]
+        nb2 = 0.0
+        for j in range(nb):
+            for i in range(2):
+                nb2 += wb[j, i, 0] * wb[j, i, 0] + wb[j, i, 1] * wb[j, i, 1]
+        ser[k, 0] = q0
+        ser[k, 1] = q1
+        ser[k, 2] = dq0
+        ser[k, 3] = dq1
+        ser[k, 4] = e0
+        ser[k, 5] = e1
+        ser[k, 6] = r0
+        ser[k, 7] = r1
+        ser[k, 8] = u0
+        ser[k, 9] = u1
+        ser[k, 10] = dh0
+        ser[k, 11] = dh1
+        ser[k, 12] = math.sqrt(na2)
+        ser[k, 13] = math.sqrt(nb2)
+        if not (math.isfinite(u0) and math.isfinite(u1)):
+            code = NONFINITE_U
+            last = k + 1
+            break
+        if k == kk:
+            break
+        # 5. plant over one sample, zero-order hold, fixed-step RK4
+        p = arm[1] if t[k] < t_change else arm[2]
+        for _ in range(sub):
+            k1v0, k1v1 = _fdyn(q0, q1, dq0, dq1, u0, u1, p)
+            k2q0 = dq0 + hq * k1v0
+            k2q1 = dq1 + hq * k1v1
+            k2v0, k2v1 = _fdyn(q0 + hq * dq0, q1 + hq * dq1, k2q0, k2q1, u0, u1, p)
+            k3q0 = dq0 + hq * k2v0
+            k3q1 = dq1 + hq * k2v1
+            k3v0, k3v1 = _fdyn(q0 + hq * k2q0, q1 + hq * k2q1, k3q0, k3q1, u0, u1, p)
+            k4q0 = dq0 + h * k3v0
+            k4q1 = dq1 + h * k3v1
+            k4v0, k4v1 = _fdyn(q0 + h * k3q0, q1 + h * k3q1, k4q0, k4q1, u0, u1, p)
+            nq0 = q0 + h6 * (((dq0 + 2.0 * k2q0) + 2.0 * k3q0) + k4q0)
+            nq1 = q1 + h6 * (((dq1 + 2.0 * k2q1) + 2.0 * k3q1) + k4q1)
+            dq0 = dq0 + h6 * (((k1v0 + 2.0 * k2v0) + 2.0 * k3v0) + k4v0)
+            dq1 = dq1 + h6 * (((k1v1 + 2.0 * k2v1) + 2.0 * k3v1) + k4v1)
+            q0 = nq0
+            q1 = nq1
+        if not (
+            math.isfinite(q0) and math.isfinite(q1) and math.isfinite(dq0) and math.isfinite(dq1)
+        ):
+            code = NONFINITE_STATE
+            last = k + 1
+            break
+        dqv = max(abs(dq0), abs(dq1))
+        if dqv > dq_max:
+            code = DQ_MAX
+            last = k + 1
+            break
+    return code, last, fallbacks, dqv
+
+
+# ----------------------------------------------------------------------------- Python side
+_SIG = types.float64(types.float64)
+_COMPILED: dict[int, Any] = {}
+
+
+def compiled_saturation(entry: satmod.Saturation) -> Any:
+    """The scalar form of a registered saturation, compiled as a ``float64(float64)`` cfunc
+    (cached on disk when its source file allows, else per process).
+
+    Raises :class:`EngineUnsupported` if the entry has no scalar form or numba cannot
+    compile it.
+    """
+    scalar = getattr(entry, "scalar", None)
+    name = getattr(entry, "name", "?")
+    if scalar is None:
+        raise EngineUnsupported(f"saturation {name!r} has no scalar form to compile")
+    key = id(scalar)
+    hit = _COMPILED.get(key)
+    if hit is not None and hit[0] is scalar:
+        return hit[1]
+    try:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")  # "cannot cache": retry without the disk cache
+                fn = cfunc(_SIG, cache=True)(scalar)
+        except Exception:
+            fn = cfunc(_SIG, cache=False)(scalar)
+    except Exception as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise EngineUnsupported(
+            f"saturation {name!r}: numba cannot compile its scalar form ({first})"
+        ) from None
+    _COMPILED[key] = (scalar, fn)
+    return fn
+
+
+@dataclass(frozen=True)
+class Variants:
+    """The registry entries one config selects, as :func:`check_supported` resolved them."""
+
+    sat: satmod.Saturation
+    adapt_sat: satmod.Saturation
+    controller: ctl.ControllerKind
+    robust: ctl.RobustLaw
+    law_form: ctl.Choice
+    loop: ctl.Choice
+
+    @property
+    def observer_code(self) -> int:
+        code = self.controller.engine_code
+        assert code is not None  # check_supported refuses None
+        return code
+
+    @property
+    def robust_code(self) -> int:
+        code = self.robust.engine_code
+        assert code is not None
+        return code
+
+
+def _model_types(annotation: Any) -> list[type[BaseModel]]:
+    """The pydantic model classes inside a field annotation (unions, Annotated, Optional)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    return [m for a in get_args(annotation) for m in _model_types(a)]
+
+
+@lru_cache(maxsize=4)
+def _unknown_paths(known: frozenset[str]) -> tuple[tuple[str, ...], ...]:
+    """Leaf key paths of the schema that ``known`` does not cover (computed once)."""
+    out: list[tuple[str, ...]] = []
+
+    def walk(model: type[BaseModel], path: tuple[str, ...]) -> None:
+        for name, f in model.model_fields.items():
+            p = (*path, name)
+            key = ".".join(p)
+            if any(key == k or key.startswith(k + ".") for k in known):
+                continue
+            subs = _model_types(f.annotation)
+            if subs:
+                for m in subs:
+                    walk(m, p)
+            elif p not in out:
+                out.append(p)
+
+    walk(TrialConfig, ())
+    return tuple(out)
+
+
+def _off_default(cfg: TrialConfig, path: tuple[str, ...]) -> tuple[bool, Any]:
+    """``(True, value)`` if the key at ``path`` is present and differs from its default."""
+    obj: Any = cfg
+    for k in path[:-1]:
+        obj = getattr(obj, k, None)
+        if not isinstance(obj, BaseModel):
+            return False, None
+    field = type(obj).model_fields.get(path[-1])
+    if field is None:
+        return False, None
+    value = getattr(obj, path[-1])
+    return value != field.get_default(call_default_factory=True), value
+
+
+def check_supported(cfg: TrialConfig) -> Variants:
+    """Raise :class:`EngineUnsupported` (one line) if the kernel does not implement ``cfg``;
+    else return the registry entries it selects.
+
+    The one test of what the compiled engine runs, used by :func:`available`,
+    :func:`prepare` and so :func:`run`. It compiles the saturations (once per process).
+    """
+    c = cfg.controller
+    sat = satmod.SATURATIONS.get(cfg.saturation.kind)
+    asat_name = cfg.saturation.kind if c.adaptation_signal == "saturation" else "sin_atan"
+    asat = satmod.SATURATIONS.get(asat_name)
+    if not isinstance(sat, satmod.Saturation) or not isinstance(asat, satmod.Saturation):
+        name = asat_name if isinstance(sat, satmod.Saturation) else cfg.saturation.kind
+        raise EngineUnsupported(f"saturation {name!r} is not a registered Saturation entry")
+    compiled_saturation(sat)
+    compiled_saturation(asat)
+    kind = ctl.CONTROLLERS.get(c.kind)
+    if not isinstance(kind, ctl.ControllerKind) or kind.engine_code is None:
+        raise EngineUnsupported(f"controller kind {c.kind!r} has no compiled observer")
+    robust = ctl.ROBUST_LAWS.get(c.robust.kind)
+    if robust is None or robust.engine_code is None:
+        raise EngineUnsupported(f"robust kind {c.robust.kind!r} is not compiled")
+    law, loop = ctl.LAW_FORMS.get(c.law_form), ctl.LOOPS.get(c.loop)
+    if law is None or loop is None:
+        raise EngineUnsupported(f"law_form {c.law_form!r} / loop {c.loop!r} is not compiled")
+    for path, values in KNOWN_CHOICES.items():
+        obj: Any = cfg
+        for k in path:
+            obj = getattr(obj, k)
+        if obj not in values:
+            raise EngineUnsupported(f"config key {'.'.join(path)} = {obj!r} is not implemented")
+    for path in _unknown_paths(known_keys()):
+        off, value = _off_default(cfg, path)
+        if off:
+            raise EngineUnsupported(f"config key {'.'.join(path)} = {value!r} is not implemented")
+    return Variants(sat, asat, kind, robust, law, loop)
+
+
+@dataclass
+class _Prepared:
+    fp: np.ndarray
+    ip: np.ndarray
+    arm: np.ndarray
+    t: np.ndarray
+    q_ref: np.ndarray
+    dq_ref: np.ndarray
+    ddq_ref: np.ndarray
+    noise: np.ndarray
+    fault: np.ndarray
+    cen: np.ndarray
+    chi_cen: np.ndarray
+    w1: np.ndarray
+    c: np.ndarray
+    sat: Any
+    asat: Any
+
+    def args(self, ser: np.ndarray) -> tuple:
+        """The kernel's arguments, writing the series into ``ser``."""
+        return (
+            self.fp, self.ip, self.arm, self.t, self.q_ref, self.dq_ref, self.ddq_ref,
+            self.noise, self.fault, self.cen, self.chi_cen, self.w1, self.c, self.sat,
+            self.asat, ser,
+        )  # fmt: skip
+
+
+def _arm_row(p) -> list[float]:
+    return [float(getattr(p, f)) for f in ARM_FIELDS]
+
+
+_EMPTY2 = np.zeros((0, 2))
+_EMPTY4 = np.zeros((0, 4))
+_EMPTY1 = np.zeros(0)
+_NO_FAULT = np.zeros(0, dtype=np.int8)
+
+
+def _pack_observer(code: int, obs, fp: np.ndarray, ip: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Observer structure into ``fp``/``ip``; returns ``(cen, chi_cen, w1, c)``."""
+    if code == OBS_NONE:
+        return _EMPTY4, _EMPTY2, _EMPTY4, _EMPTY1
+    if code == OBS_GRNN:
+        ip[I_DIAG] = int(obs.cfg.input_coupling == "diagonal")
+        fp[F_SPREAD] = obs.cfg.spread
+        fp[F_INOFF : F_INOFF + 4] = obs.origin
+        fp[F_INSCALE : F_INSCALE + 4] = obs.scale
+        fp[F_CHIOFF : F_CHIOFF + 2] = obs.chi_origin
+        fp[F_CHISCALE : F_CHISCALE + 2] = obs.chi_scale
+        cen = np.ascontiguousarray(obs.centres, dtype=np.float64)
+        chi_cen = np.ascontiguousarray(obs.chi_centres, dtype=np.float64)
+        return cen, chi_cen, _EMPTY4, _EMPTY1
+    if code == OBS_MLP:
+        fp[F_HGAIN] = obs.cfg.hidden_gain
+        fp[F_FSCALE] = obs.feature_scale
+        fp[F_INOFF : F_INOFF + 4] = obs.mid
+        fp[F_INSCALE : F_INSCALE + 4] = obs.half
+        w1 = np.ascontiguousarray(obs.w1, dtype=np.float64)
+        cb = np.ascontiguousarray(obs.c, dtype=np.float64)
+        return _EMPTY4, _EMPTY2, w1, cb
+    raise EngineUnsupported(f"observer engine code {code} is not a branch of the kernel")
+
+
+def prepare(cfg: TrialConfig) -> _Prepared:
+    """Everything the kernel needs for ``cfg``, built with the reference's own code.
+
+    Raises :class:`EngineUnsupported` via :func:`check_supported`.
+    """
+    v = check_supported(cfg)
+    c, tm, pc = cfg.controller, cfg.timing, cfg.plant
+    t, q_ref, dq_ref, ddq_ref, lo, hi = reference_arrays(cfg)
+    k_total = len(t) - 1
+    smc = ctl.SMC(c, cfg.saturation.kind, lo, hi)
+    fp = np.zeros(NF)
+    ip = np.zeros(NI, dtype=np.int64)
+    fp[F_TS] = tm.Ts
+    fp[F_H] = tm.Ts / tm.substeps
+    fp[F_ALPHA : F_ALPHA + 2] = smc.alpha
+    fp[F_XI : F_XI + 2] = smc.xi
+    g = c.gains
+    fp[F_B1], fp[F_B2], fp[F_B3], fp[F_B4] = g.b1, g.b2, g.b3, g.b4
+    pay = pc.payload
+    fp[F_TCHANGE] = pay.change.time if pay.change is not None else np.inf
+    fp[F_UMAX] = pc.u_max if pc.u_max is not None else np.inf
+    fp[F_DQMAX] = pc.dq_max
+    fp[F_QSTD], fp[F_DQSTD] = pc.noise.q_std, pc.noise.dq_std
+    fp[F_QSTEP], fp[F_DQSTEP] = pc.quantisation.q_step, pc.quantisation.dq_step
+    fp[F_Q0 : F_Q0 + 2] = q_ref[0] + np.asarray(cfg.trajectory.initial_error)
+    fp[F_DQ0 : F_DQ0 + 2] = dq_ref[0] + np.asarray(cfg.trajectory.initial_velocity_error)
+    fp[F_DETMIN] = ctl.LOOP_DET_MIN
+    ip[I_K] = k_total
+    ip[I_SUB] = tm.substeps
+    ip[I_SAT] = v.sat.code
+    ip[I_ASAT] = v.adapt_sat.code
+    ip[I_LAW] = v.law_form.engine_code
+    ip[I_LOOP] = v.loop.engine_code
+    ip[I_UMAX] = int(pc.u_max is not None)
+    noisy = pc.noise.q_std > 0.0 or pc.noise.dq_std > 0.0
+    ip[I_NOISE] = int(noisy)
+    noise = np.random.default_rng(tm.seed).standard_normal((k_total + 1, 4)) if noisy else _EMPTY4
+    fault = _NO_FAULT
+    if cfg.faults.rate > 0.0:
+        faulty = fault_mask(cfg, k_total + 1)
+        fault = faulty.astype(np.int8) if faulty.any() else _NO_FAULT
+    ip[I_STALE] = int(cfg.faults.target == "measurement")
+    rb = c.robust
+    ip[I_ROBUST] = v.robust_code
+    fp[F_RSIGMA], fp[F_RNU], fp[F_RD0] = rb.sigma, rb.nu, rb.d0
+    fp[F_RBOUND] = rb.bound if rb.bound is not None else np.inf
+    ip[I_OBS] = v.observer_code
+    cen, chi_cen, w1, cb = _pack_observer(ip[I_OBS], smc.observer, fp, ip)
+    arm = _arm_matrix(cfg)
+    return _Prepared(
+        fp, ip, arm, t, q_ref, dq_ref, ddq_ref, noise, fault, cen, chi_cen, w1, cb,
+        compiled_saturation(v.sat), compiled_saturation(v.adapt_sat),
+    )  # fmt: skip
+
+
+def _arm_matrix(cfg: TrialConfig) -> np.ndarray:
+    """Rows: the controller's nominal model, the true plant before and after the change."""
+    from scararepro.core.model import nominal_params
+
+    pay = cfg.plant.payload
+    p_before = plant_params(cfg, pay.mass)
+    p_after = plant_params(cfg, pay.change.mass) if pay.change is not None else p_before
+    model = nominal_params(cfg.controller.model_coriolis)
+    return np.array([_arm_row(model), _arm_row(p_before), _arm_row(p_after)])
+
+
+def _status(cfg: TrialConfig, t: np.ndarray, code: int, last: int, dqv: float):
+    """``(status, diverged_at, reason)`` with the reference's strings."""
+    if code == OK:
+        return "ok", None, None
+    if code == NONFINITE_U:
+        return "diverged", float(t[last - 1]), "non-finite control u"
+    if code == NONFINITE_STATE:
+        return "diverged", float(t[last]), "non-finite state"
+    dq_max = cfg.plant.dq_max
+    return "diverged", float(t[last]), f"|dq| = {dqv:.3g} rad/s > dq_max = {dq_max:g}"
+
+
+def _result(cfg, pr: _Prepared, ser, code, last, fb, dqv) -> SimResult:
+    status, when, reason = _status(cfg, pr.t, code, last, dqv)
+    s = ser[:last]
+    return SimResult(
+        t=pr.t[:last], q=s[:, 0:2], dq=s[:, 2:4], q_ref=pr.q_ref[:last],
+        dq_ref=pr.dq_ref[:last], e=s[:, 4:6], r=s[:, 6:8], u=s[:, 8:10],
+        delta_hat=s[:, 10:12], w_norms=s[:, 12:14], links=cfg.plant.link_lengths,
+        status=status, diverged_at=when, reason=reason, loop_fallbacks=int(fb),
+        extra={"engine": "numba"},
+    )  # fmt: skip
+
+
+def simulate(cfg: TrialConfig, progress=None) -> SimResult:
+    """Compiled equivalent of :func:`scararepro.core.sim.simulate` (same result, ~100x faster).
+
+    Raises :class:`EngineUnsupported` for options the kernel does not implement.
+    ``progress``, if given, is called once as ``progress(K, K)`` at the end.
+    """
+    pr = prepare(cfg)
+    ser = np.empty((len(pr.t), NCOL))
+    code, last, fb, dqv = _run(*pr.args(ser))
+    if progress is not None:
+        progress(len(pr.t) - 1, len(pr.t) - 1)
+    return _result(cfg, pr, ser, code, last, fb, dqv)
+
+
+_WARM: dict[str, float] = {}
+
+
+def warmup() -> float:
+    """Compile (or load from numba's on-disk cache) the kernel; seconds it took.
+
+    The first call in a fresh checkout compiles (~5-10 s); later processes load the cache
+    in well under a second. Calls after the first in a process return 0.
+    """
+    if "single" in _WARM:
+        return 0.0
+    t0 = time.perf_counter()
+    simulate(TrialConfig(name="warmup", timing={"T": 0.002, "Ts": 0.001}))
+    _WARM["single"] = time.perf_counter() - t0
+    return _WARM["single"]
+
+
+def available(cfg: TrialConfig) -> bool:
+    """Whether the compiled engine can run ``cfg`` (:func:`check_supported` passes)."""
+    return unsupported_reason(cfg) is None
+
+
+def unsupported_reason(cfg: TrialConfig) -> str | None:
+    """Why the compiled engine cannot run ``cfg`` (one line), or None if it can."""
+    try:
+        check_supported(cfg)
+    except EngineUnsupported as exc:
+        return str(exc)
+    return None

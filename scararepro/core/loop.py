@@ -1,0 +1,70 @@
+"""Which closed loop simulates a trial: the one place that chooses (run, sweep, Python API).
+
+The reference loop :func:`scararepro.core.sim.simulate` and the compiled engine
+:func:`scararepro.core.engine.simulate` are peers over the same scenario
+(:mod:`scararepro.core.scenario`); this module stands above both. ``auto`` takes the compiled
+loop when :func:`scararepro.core.engine.check_supported` passes, else the reference, and says why
+in ``result.extra["engine_fallback"]``; the compiled engine (numba) is imported only when
+it may be used.
+"""
+
+from __future__ import annotations
+
+import time
+
+from scararepro.config import TrialConfig
+from scararepro.core.scenario import SimResult
+
+#: The loops a user can ask for (``--engine``).
+ENGINES = ("auto", "reference", "numba")
+
+
+def run(cfg: TrialConfig, engine: str = "auto", progress=None) -> tuple[SimResult, str]:
+    """Simulate ``cfg`` with ``engine``.
+
+    Parameters
+    ----------
+    cfg : a simulated trial.
+    engine : ``auto`` (the compiled loop when it supports ``cfg``, else the reference),
+        ``reference`` (:func:`scararepro.core.sim.simulate`) or ``numba`` (the compiled loop, or
+        :class:`scararepro.core.engine.EngineUnsupported` with a one-line reason).
+    progress : passed to the loop.
+
+    Returns
+    -------
+    (SimResult, str)
+        The result and the name of the loop used, ``"numba"`` or ``"reference"``.
+    """
+    if engine not in ENGINES:
+        raise ValueError(f"engine {engine!r}: expected one of {ENGINES}")
+    reason = None
+    if engine != "reference":
+        from scararepro.core import engine as eng
+
+        reason = eng.unsupported_reason(cfg)
+        if reason is None:
+            return eng.simulate(cfg, progress=progress), "numba"
+        if engine == "numba":
+            raise eng.EngineUnsupported(reason)
+    from scararepro.core.sim import simulate
+
+    res = simulate(cfg, progress=progress)
+    if reason is not None:
+        res.extra["engine_fallback"] = reason
+    return res, "reference"
+
+
+def compile_seconds(cfg: TrialConfig, engine: str) -> float:
+    """Compile (or load from cache) the engine if ``engine`` will use it for ``cfg``.
+
+    Returns the seconds it took: the one-off cost of the first compiled trial of a process
+    (0 afterwards, and 0 when the reference loop will run).
+    """
+    if engine == "reference":
+        return 0.0
+    t0 = time.perf_counter()
+    from scararepro.core import engine as eng
+
+    if engine == "auto" and not eng.available(cfg):
+        return 0.0
+    return time.perf_counter() - t0 + eng.warmup()

@@ -1,0 +1,153 @@
+"""The scenario of one simulated trial, shared by both loops (``sim`` and ``engine``).
+
+Everything here is fixed by the config before the first sample: the true-plant
+parameters (:func:`plant_params`), the sample count (:func:`n_samples`), the sample grid
+and the reference on it (:func:`reference_arrays`), the communication-fault mask
+(:func:`fault_mask`), and the layout of what a loop returns (:class:`SimResult`,
+:data:`SERIES_COLUMNS`). ``sim.py`` (the readable reference loop) and ``engine.py`` (the
+compiled loop) are peers over this module; neither imports the other. Nothing is written
+to disk here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import pandas as pd
+
+from scararepro.config import CartesianLissajous, JointLissajous, TrialConfig
+from scararepro.core.model import ArmParams, forward_kinematics, nominal_params, with_payload
+from scararepro.core.trajectories import reference, reference_range
+
+#: Columns of :meth:`SimResult.to_pandas`, the stored series layout (schema 1).
+SERIES_COLUMNS = (
+    "t", "q1", "q2", "dq1", "dq2", "q1_ref", "q2_ref", "dq1_ref", "dq2_ref",
+    "e1", "e2", "r1", "r2", "u1", "u2", "delta_hat1", "delta_hat2",
+    "w_norm_a", "w_norm_b", "x", "y", "x_ref", "y_ref",
+)  # fmt: skip
+
+
+@dataclass
+class SimResult:
+    """Time series of one trial (rows = samples) plus its status.
+
+    ``q``/``dq`` are the true plant states; ``e`` and ``r`` are what the controller saw.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    q_ref: np.ndarray
+    dq_ref: np.ndarray
+    e: np.ndarray
+    r: np.ndarray
+    u: np.ndarray
+    delta_hat: np.ndarray
+    w_norms: np.ndarray
+    links: tuple[float, float]
+    status: str = "ok"
+    diverged_at: float | None = None
+    reason: str | None = None
+    loop_fallbacks: int = 0
+    extra: dict = field(default_factory=dict)
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The series as a DataFrame with :data:`SERIES_COLUMNS`."""
+        xy = forward_kinematics(self.q, self.links)
+        xy_ref = forward_kinematics(self.q_ref, self.links)
+        cols = [
+            self.t[:, None], self.q, self.dq, self.q_ref, self.dq_ref, self.e, self.r,
+            self.u, self.delta_hat, self.w_norms, xy, xy_ref,
+        ]  # fmt: skip
+        return pd.DataFrame(np.hstack(cols), columns=list(SERIES_COLUMNS))
+
+
+def plant_params(cfg: TrialConfig, mass: float) -> ArmParams:
+    """True-plant parameters for a tip payload ``mass`` [kg]."""
+    pc = cfg.plant
+    consistent = pc.coriolis == "consistent"
+    base = nominal_params("consistent" if consistent else "printed")
+    s = pc.inertia_scale
+    base = replace(base, a=base.a * s, b=base.b * s, d=base.d * s)
+    if consistent:
+        base = replace(base, c11=-base.b, c12=-base.b, c21=base.b)
+    f = pc.friction
+    base = replace(
+        base,
+        v1=base.v1 * f.viscous_scale,
+        v2=base.v2 * f.viscous_scale,
+        fc1=base.fc1 * f.coulomb_scale,
+        fc2=base.fc2 * f.coulomb_scale,
+        coulomb_width=f.coulomb_width,
+    )
+    return with_payload(base, mass, pc.link_lengths, consistent=consistent)
+
+
+def n_samples(cfg: TrialConfig) -> int:
+    """Number of applied control samples ``K = round(T / Ts)``."""
+    return int(round(cfg.timing.T / cfg.timing.Ts))
+
+
+def fault_mask(cfg: TrialConfig, n: int) -> np.ndarray:
+    """Boolean (n,) array: True where sample k is hit by a communication fault.
+
+    A fault starts with probability ``faults.rate`` at a sample with no active fault and
+    covers ``hold_samples`` samples. Sample 0 is never faulty (nothing to hold yet).
+    """
+    f = cfg.faults
+    mask = np.zeros(n, dtype=bool)
+    if f.rate <= 0.0:
+        return mask
+    draws = np.random.default_rng(f.seed).random(n)
+    k = 1
+    while k < n:
+        if draws[k] < f.rate:
+            mask[k : k + f.hold_samples] = True
+            k += f.hold_samples
+        else:
+            k += 1
+    return mask
+
+
+Trajectory = JointLissajous | CartesianLissajous
+
+
+#: Reference arrays kept per process (see :func:`reference_arrays`): at most this many,
+#: each of at most CACHE_MAX_SAMPLES samples (7 float64 columns: 28 MB at the bound).
+CACHE_ENTRIES = 4
+CACHE_MAX_SAMPLES = 500_000
+_CACHE: dict[tuple, tuple[np.ndarray, ...]] = {}
+
+
+def _reference_arrays(trj: Trajectory, T: float, Ts: float) -> tuple[np.ndarray, ...]:
+    k_total = int(round(T / Ts))
+    t = np.arange(k_total + 1) * Ts
+    q_ref, dq_ref, ddq_ref = reference(trj, t)
+    lo, hi = reference_range(trj, T)
+    out = tuple(
+        np.ascontiguousarray(a, dtype=np.float64) for a in (t, q_ref, dq_ref, ddq_ref, lo, hi)
+    )
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
+def reference_arrays(cfg: TrialConfig) -> tuple[np.ndarray, ...]:
+    """``(t, q_ref, dq_ref, ddq_ref, lo, hi)`` of ``cfg``: the sample grid ``k Ts``, the
+    reference on it (each (K + 1, 2)) and the observer's input range (each (4,)).
+
+    They depend only on ``trajectory``, ``T`` and ``Ts``, so the last few are kept per
+    process (read-only arrays; :data:`CACHE_ENTRIES`): the trials of a sweep that share a
+    trajectory compute it once per worker.
+    """
+    key = (cfg.trajectory, cfg.timing.T, cfg.timing.Ts)
+    hit = _CACHE.get(key)
+    if hit is not None:
+        return hit
+    out = _reference_arrays(*key)
+    if n_samples(cfg) < CACHE_MAX_SAMPLES:
+        if len(_CACHE) >= CACHE_ENTRIES:
+            _CACHE.pop(next(iter(_CACHE)))
+        _CACHE[key] = out
+    return out

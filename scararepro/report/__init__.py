@@ -1,0 +1,3 @@
+"""The report: tables, figures, claims and their verdicts, the paper's numbers, HTML/PDF and
+its check.
+"""

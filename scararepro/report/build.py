@@ -1,0 +1,760 @@
+"""Tables, figures and a jinja2 template -> ``index.html`` and ``report.pdf``.
+
+:func:`build_report` reads a results folder (layout of :mod:`scararepro.results.storage`), draws
+Figures 2 and 4-13 (:mod:`scararepro.report.plots`), writes Tables 1-2, judges the paper's
+claims and audits the printed paper (:mod:`scararepro.report.claims`). Output under ``OUT``::
+
+    index.html               self-contained: inline SVG figures and CSS, nothing fetched
+    report.pdf               the same content, rendered by WeasyPrint
+    figures/figNN.{svg,png,pdf}
+    tables/tableN.{csv,md,tex}
+    report-manifest.json     every file above with its SHA-256, written last
+
+A build first removes what an earlier build left (its HTML, PDF, figures, tables and
+manifest), so the folder holds only this build's files; ``check_report`` verifies that
+against the manifest.
+
+Figure files are byte-deterministic (fixed SVG hash salt, no dates in the metadata) and
+the HTML holds no timestamp, so two builds from the same results are identical.
+matplotlib and WeasyPrint are imported inside the functions that need them, never by
+``scararepro run``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from markupsafe import Markup
+
+from scararepro import __version__
+from scararepro.report import claims
+from scararepro.report.check import (
+    FIGURES,
+    HTML,
+    MANIFEST,
+    PDF,
+    clean_report_dir,
+    manifest_bytes,
+)
+from scararepro.report.figures import RC, FigureOut, inline_svg, save_figure, write_bytes
+from scararepro.report.reference import load_reference, reference_row
+from scararepro.results.storage import (
+    ResultsError,
+    experiments,
+    read_manifest,
+    read_metrics,
+    read_series,
+    results_lock,
+)
+
+#: Columns a trial's series must have for the figures (the rest are optional).
+REQUIRED_SERIES = ("t", "q1", "q2", "q1_ref", "q2_ref", "e1", "e2", "u1", "u2")
+#: Significant digits of the numbers shown in HTML, Markdown and LaTeX (CSV keeps all).
+SIG_DIGITS = 6
+#: Digits enough to show every printed paper value unchanged (the paper prints <= 8).
+PAPER_DIGITS = 10
+
+
+class PdfUnavailable(Exception):
+    """WeasyPrint cannot be imported; the HTML report was written, the PDF was not."""
+
+
+@dataclass(frozen=True)
+class PaperExperiment:
+    """How one of the paper's experiments maps onto figures and a table."""
+
+    name: str
+    title: str
+    table: str
+    figures: tuple[str, str, str, str, str]  # tip path, joints, error norm, control, hist
+    control_trial: str  # trial drawn in the control-action figure
+    config: str
+
+    @property
+    def table_number(self) -> str:
+        return self.table.removeprefix("table")
+
+
+PAPER_EXPERIMENTS = (
+    PaperExperiment(
+        "exp1-controllers",
+        "Experiment 1: non-adaptive SMC, GRNN-SMC and MLP-SMC, all with sin(atan)",
+        "table1",
+        ("fig04", "fig05", "fig06", "fig07", "fig08"),
+        "grnn_smc",
+        "configs/paper/exp1-controllers.yaml",
+    ),
+    PaperExperiment(
+        "exp2-saturations",
+        "Experiment 2: GRNN-SMC with sat, tanh and sin(atan)",
+        "table2",
+        ("fig09", "fig10", "fig11", "fig12", "fig13"),
+        "sin_atan",
+        "configs/paper/exp2-saturations.yaml",
+    ),
+)
+
+
+# ----------------------------------------------------------------------------- reading
+@dataclass
+class TrialData:
+    """One stored trial: its metrics, resolved config and (for paper experiments) series."""
+
+    name: str
+    dir: Path
+    metrics: dict
+    config: dict | None = None
+    series: pd.DataFrame | None = None
+
+    @property
+    def status(self) -> str:
+        return str(self.metrics["status"])
+
+    @property
+    def source(self) -> str:
+        return str(self.metrics.get("source", "sim"))
+
+    @property
+    def units(self) -> str:
+        return str(self.metrics.get("units", "deg"))
+
+
+@dataclass
+class ExperimentData:
+    name: str
+    dir: Path
+    manifest: dict
+    trials: list[TrialData] = field(default_factory=list)
+
+    def trial(self, name: str) -> TrialData | None:
+        return next((t for t in self.trials if t.name == name), None)
+
+    @property
+    def metrics(self) -> dict[str, dict]:
+        return {t.name: t.metrics for t in self.trials}
+
+
+def _check_series(path: Path, df: pd.DataFrame) -> None:
+    missing = [c for c in REQUIRED_SERIES if c not in df.columns]
+    if missing:
+        raise ResultsError(f"{path}: missing column(s) {', '.join(missing)}")
+    if len(df) == 0:
+        raise ResultsError(f"{path}: no rows")
+
+
+def _with_tip(df: pd.DataFrame, config: dict | None) -> pd.DataFrame:
+    """Add ``x, y, x_ref, y_ref`` [m] from the joint angles when a series lacks them."""
+    if all(c in df.columns for c in ("x", "y", "x_ref", "y_ref")):
+        return df
+    from scararepro.core.model import SR800_LINKS, forward_kinematics
+
+    links = tuple((config or {}).get("plant", {}).get("link_lengths", SR800_LINKS))
+    df = df.copy()
+    xy = forward_kinematics(df[["q1", "q2"]].to_numpy(), links)  # type: ignore[arg-type]
+    xr = forward_kinematics(df[["q1_ref", "q2_ref"]].to_numpy(), links)  # type: ignore[arg-type]
+    df["x"], df["y"], df["x_ref"], df["y_ref"] = xy[:, 0], xy[:, 1], xr[:, 0], xr[:, 1]
+    return df
+
+
+def load_experiment_results(exp_dir: Path, with_series: bool) -> ExperimentData:
+    """Read a manifest and every trial it lists, holding the folder's shared lock.
+
+    Raises ResultsError when damaged, :class:`scararepro.results.storage.ResultsBusy` while
+    another process writes the folder (so what is read is one consistent snapshot).
+    """
+    with results_lock(Path(exp_dir), shared=True):
+        return _load_experiment_results(Path(exp_dir), with_series)
+
+
+def _load_experiment_results(exp_dir: Path, with_series: bool) -> ExperimentData:
+    man = read_manifest(exp_dir)
+    configs = {c.get("name"): c for c in man.get("resolved_config") or [] if isinstance(c, dict)}
+    data = ExperimentData(str(man.get("experiment", exp_dir.name)), exp_dir, man)
+    for i, entry in enumerate(man["trials"]):
+        where = f"{exp_dir / 'manifest.json'}: trials[{i}]"
+        if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
+            raise ResultsError(f"{where}: expected a mapping with a 'name'")
+        d = entry.get("dir")
+        if not isinstance(d, str) or not d or Path(d).name != d or d in (".", ".."):
+            raise ResultsError(f"{where}: 'dir' must be a folder name, got {d!r}")
+        tdir = exp_dir / d
+        if not tdir.is_dir():
+            raise ResultsError(f"{tdir}: trial folder missing (listed in {where})")
+        metrics = read_metrics(tdir)
+        cfg = configs.get(entry["name"])
+        series = None
+        if with_series:
+            series = read_series(tdir)
+            _check_series(tdir / "series.parquet", series)
+            series = _with_tip(series, cfg)
+        data.trials.append(TrialData(entry["name"], tdir, metrics, cfg, series))
+    return data
+
+
+def load_results(runs_dir: Path) -> tuple[dict[str, ExperimentData], list[ExperimentData]]:
+    """The paper experiments found (by name, with series) and the other experiments."""
+    dirs = experiments(runs_dir)
+    if not dirs:
+        raise ResultsError(f"{runs_dir}: no experiment (folder with manifest.json) found")
+    paper_names = {p.name for p in PAPER_EXPERIMENTS}
+    paper: dict[str, ExperimentData] = {}
+    other: list[ExperimentData] = []
+    for d in dirs:
+        man_name = d.name
+        if read_manifest(d).get("kind") == "sweep":
+            continue  # sweeps have their own section (scararepro.report.sweep_section)
+        if man_name in paper_names:
+            paper[man_name] = load_experiment_results(d, with_series=True)
+        else:
+            other.append(load_experiment_results(d, with_series=False))
+    return paper, other
+
+
+# ----------------------------------------------------------------------------- formatting
+def fmt_num(x: Any, digits: int = SIG_DIGITS) -> str:
+    """A number with ``digits`` significant digits; '' for None, 'nan' for NaN.
+
+    >>> fmt_num(424.76101234), fmt_num(None), fmt_num(3)
+    ('424.761', '', '3')
+    """
+    if x is None:
+        return ""
+    if isinstance(x, bool) or not isinstance(x, int | float):
+        return str(x)
+    if isinstance(x, float) and math.isnan(x):
+        return "nan"
+    return f"{x:.{digits}g}"
+
+
+def fmt_value(x: Any) -> str:
+    """A provenance value as a reader should see it: '—' if missing, 'yes'/'no' for booleans.
+
+    >>> fmt_value(None), fmt_value(True), fmt_value(False), fmt_value([]), fmt_value("abc")
+    ('—', 'yes', 'no', '—', 'abc')
+    """
+    if x is None or x == "" or x == [] or x == {}:
+        return "—"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, list | tuple):
+        return ", ".join(fmt_value(v) for v in x)
+    return str(x)
+
+
+def csv_num(x: Any) -> str:
+    """A number written so that it parses back to the identical float."""
+    if x is None:
+        return ""
+    if isinstance(x, float):
+        return repr(x)
+    return str(x)
+
+
+_TEX = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
+        "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}",
+        "^": r"\textasciicircum{}", "<": r"\textless{}", ">": r"\textgreater{}"}  # fmt: skip
+
+
+def tex_escape(s: str) -> str:
+    r"""Escape LaTeX specials.
+
+    >>> tex_escape("a_b & 5%")
+    'a\\_b \\& 5\\%'
+    """
+    return "".join(_TEX.get(c, c) for c in s)
+
+
+def md_escape(s: str) -> str:
+    """Escape Markdown table specials (``| \\ * _``) and HTML (``< > &``)."""
+    s = s.replace("\\", "\\\\").replace("|", "\\|").replace("*", "\\*").replace("_", "\\_")
+    return s.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+
+
+# ----------------------------------------------------------------------------- tables
+#: (key, header) of Tables 1 and 2, in order; numbers from metrics.json and the paper.
+TABLE_COLUMNS = (
+    ("trial", "trial"),
+    ("source", "source"),
+    ("status", "status"),
+    ("controller", "controller"),
+    ("saturation", "saturation"),
+    ("units", "error units"),
+    ("T", "T [s]"),
+    ("Ts", "Ts [s]"),
+    ("IAE", "IAE (ours)"),
+    ("ITAE", "ITAE (ours)"),
+    ("paper_IAE", "IAE (paper)"),
+    ("paper_ITAE", "ITAE (paper)"),
+    ("IAE_ratio", "IAE / ref (ours)"),
+    ("paper_IAE_ratio", "IAE / ref (paper)"),
+    ("ITAE_ratio", "ITAE / ref (ours)"),
+    ("paper_ITAE_ratio", "ITAE / ref (paper)"),
+    ("ITAE_over_IAE", "ITAE / IAE (ours)"),
+    ("paper_ITAE_over_IAE", "ITAE / IAE (paper)"),
+)
+_TEXT_COLUMNS = {"trial", "source", "status", "controller", "saturation", "units"}
+#: Columns holding the paper's printed values, shown with every digit printed.
+_PRINTED_COLUMNS = {"paper_IAE", "paper_ITAE"}
+
+
+@dataclass
+class TableData:
+    """A paper table beside ours: ``rows`` are dicts keyed by :data:`TABLE_COLUMNS`."""
+
+    key: str
+    title: str
+    reference_row: str
+    rows: list[dict[str, Any]]
+    caption: str = ""
+
+    def headers(self) -> list[str]:
+        return [h for _, h in TABLE_COLUMNS]
+
+    def cells(self, row: dict[str, Any]) -> list[str]:
+        """Display text of a row: paper values as printed, ours to SIG_DIGITS digits."""
+        out = []
+        for k, _ in TABLE_COLUMNS:
+            v = row.get(k)
+            if k in _TEXT_COLUMNS:
+                out.append("" if v is None else str(v))
+            else:
+                out.append(fmt_num(v, PAPER_DIGITS if k in _PRINTED_COLUMNS else SIG_DIGITS))
+        return out
+
+    def to_csv(self) -> str:
+        lines = [",".join(k for k, _ in TABLE_COLUMNS)]
+        for r in self.rows:
+            vals = []
+            for k, _ in TABLE_COLUMNS:
+                v = csv_num(r.get(k)) if k not in _TEXT_COLUMNS else str(r.get(k, ""))
+                if any(c in v for c in ',"\n\r'):
+                    v = '"' + v.replace('"', '""') + '"'
+                vals.append(v)
+            lines.append(",".join(vals))
+        return "\n".join(lines) + "\n"
+
+    def to_markdown(self) -> str:
+        out = [f"**{md_escape(self.title)}**", "", md_escape(self.caption), ""]
+        out.append("| " + " | ".join(md_escape(h) for h in self.headers()) + " |")
+        out.append("|" + "|".join("---" if k in _TEXT_COLUMNS else "--:" for k, _ in TABLE_COLUMNS)
+                   + "|")  # fmt: skip
+        for r in self.rows:
+            out.append("| " + " | ".join(md_escape(c) for c in self.cells(r)) + " |")
+        return "\n".join(out) + "\n"
+
+    def to_latex(self) -> str:
+        spec = "".join("l" if k in _TEXT_COLUMNS else "r" for k, _ in TABLE_COLUMNS)
+        out = [
+            "% generated by scararepro report; requires \\usepackage{booktabs}",
+            "\\begin{table}[ht]",
+            "\\centering\\scriptsize",
+            f"\\caption{{{tex_escape(self.title)}. {tex_escape(self.caption)}}}",
+            f"\\label{{tab:{self.key}}}",
+            f"\\begin{{tabular}}{{{spec}}}",
+            "\\toprule",
+            " & ".join(tex_escape(h) for h in self.headers()) + " \\\\",
+            "\\midrule",
+        ]
+        for r in self.rows:
+            out.append(" & ".join(tex_escape(c) for c in self.cells(r)) + " \\\\")
+        out += ["\\bottomrule", "\\end{tabular}", "\\end{table}"]
+        return "\n".join(out) + "\n"
+
+
+def status_text(m: Mapping[str, Any] | None) -> str:
+    """``ok``, ``diverged at 1.23 s`` or ``not run``."""
+    if m is None:
+        return "not run"
+    if m.get("status") == "ok":
+        return "ok"
+    at = m.get("diverged_at")
+    return "diverged" + (f" at {at:g} s" if isinstance(at, int | float) else "")
+
+
+def build_table(spec: PaperExperiment, exp: ExperimentData, ref: Mapping[str, Any]) -> TableData:
+    """Our IAE/ITAE beside the paper's, with unit-free ratios to the reference row.
+
+    Rows: the paper's rows in print order (``not run`` when we have no such trial), then
+    any other trial of the experiment. Ratios are left empty for rows (or a reference row)
+    that did not finish (status not ok): a truncated integral is not comparable.
+    """
+    key = claims.RATIO_REFERENCE[spec.table]
+    printed = ref[spec.table]
+    names = list(printed) + [t.name for t in exp.trials if t.name not in printed]
+    ours = exp.metrics
+    ok = {n: m for n, m in ours.items() if m.get("status") == "ok"}
+    r_iae = claims.ratios({n: m["IAE"] for n, m in ok.items()}, key)
+    r_itae = claims.ratios({n: m["ITAE"] for n, m in ok.items()}, key)
+    p_iae = claims.ratios({n: float(v["IAE"]) for n, v in printed.items()}, key)
+    p_itae = claims.ratios({n: float(v["ITAE"]) for n, v in printed.items()}, key)
+    rows = []
+    for n in names:
+        m = ours.get(n)
+        p = reference_row(ref, spec.table, n)
+        row: dict[str, Any] = {"trial": n, "status": status_text(m)}
+        if m is not None:
+            row.update(
+                source=m.get("source", "sim"), controller=m.get("controller", ""),
+                saturation=m.get("saturation", ""), units=m.get("units", ""),
+                T=m.get("T"), Ts=m.get("Ts"), IAE=m["IAE"], ITAE=m["ITAE"],
+                ITAE_over_IAE=m.get("ITAE_over_IAE"),
+            )  # fmt: skip
+        if p is not None:
+            row.update(paper_IAE=p["IAE"], paper_ITAE=p["ITAE"],
+                       paper_ITAE_over_IAE=p["ITAE"] / p["IAE"])  # fmt: skip
+        row["IAE_ratio"] = r_iae.get(n)
+        row["ITAE_ratio"] = r_itae.get(n)
+        row["paper_IAE_ratio"] = p_iae.get(n)
+        row["paper_ITAE_ratio"] = p_itae.get(n)
+        rows.append(row)
+    units = sorted({str(m.get("units")) for m in ours.values()})
+    t_vals = sorted({fmt_num(m.get("T")) for m in ours.values()})
+    ts_vals = sorted({fmt_num(m.get("Ts")) for m in ours.values()})
+    caption = (
+        f"Ours: experiment {spec.name}, errors in {', '.join(units)}, T = {', '.join(t_vals)} s, "
+        f"Ts = {', '.join(ts_vals)} s; IAE in [unit s], ITAE in [unit s^2] (eq. 48). "
+        f"Paper: printed values (units, T and Ts not given). Ratios are to the {key} row "
+        f"(unit-free, so comparable with the paper's). Numbers to {SIG_DIGITS} significant "
+        "digits; the CSV holds them in full."
+    )
+    return TableData(spec.table, f"Table {spec.table_number}: {spec.title}", key, rows, caption)
+
+
+def metrics_table(exp: ExperimentData) -> tuple[list[str], list[list[str]]]:
+    """Headers and cells of the metrics table of a non-paper experiment."""
+    heads = ["trial", "source", "status", "controller", "saturation", "units", "T [s]",
+             "IAE", "ITAE", "max|e1|", "max|e2|", "chatter u1 %", "chatter u2 %"]  # fmt: skip
+    keys = ["controller", "saturation", "units", "T", "IAE", "ITAE", "max_abs_e1",
+            "max_abs_e2", "chatter_pct_u1", "chatter_pct_u2"]  # fmt: skip
+    rows = []
+    for t in exp.trials:
+        rows.append([t.name, t.source, status_text(t.metrics)]
+                    + [fmt_num(t.metrics.get(k)) for k in keys])  # fmt: skip
+    return heads, rows
+
+
+# ----------------------------------------------------------------------------- figures
+def _variants(exp: ExperimentData):
+    from scararepro.report.plots import Variant
+
+    out = []
+    for t in exp.trials:
+        assert t.series is not None
+        series = t.series
+        for i in (1, 2):  # a log without an observer stores NaN compensation
+            c = f"delta_hat{i}"
+            if c in series and not series[c].notna().any():
+                series = series.drop(columns=c)
+        out.append(Variant(t.name, series, t.units, t.status, t.metrics.get("diverged_at"),
+                           t.source))  # fmt: skip
+    return out
+
+
+def control_trial(spec: PaperExperiment, exp: ExperimentData) -> TrialData | None:
+    """The trial drawn in the control figure: the spec's, else the first GRNN, else the first."""
+    t = exp.trial(spec.control_trial)
+    if t is None:
+        t = next((x for x in exp.trials if x.metrics.get("controller") == "grnn"), None)
+    return t or (exp.trials[0] if exp.trials else None)
+
+
+def hist_tail_text(variants) -> str:
+    """Caption text of the histograms: the x-range rule and the samples left out per panel."""
+    from scararepro.report import plots
+
+    lo, hi = plots.HIST_PERCENTILES
+    k = plots.HIST_FENCE_IQR
+    tails = "; ".join(
+        f"{trial} {e}: {r.below} below, {r.above} above"
+        for trial, e, r in plots.hist_tails(variants)
+    )
+    n = sorted({r.n for _, _, r in plots.hist_tails(variants)})
+    return (
+        f"Each panel's x-range is the {lo:g}\u2013{hi:g} % percentile range of its samples, "
+        f"narrowed "
+        f"to the quartiles \u2213 {k:g} IQR (Tukey's far-out fences), so the initial transient "
+        f"does not squeeze the distribution into a few bins; samples outside it are not drawn "
+        f"({tails}; of {', '.join(map(str, n))} samples per panel)."
+    )
+
+
+def experiment_figures(
+    spec: PaperExperiment, exp: ExperimentData, fig_dir: Path
+) -> list[FigureOut]:
+    """Draw and save the five figures of one paper experiment."""
+    from scararepro.report import plots
+
+    variants = _variants(exp)
+    if not variants:
+        return []
+    all_src = [f"{exp.name}/{v.trial}" for v in variants]
+    units = sorted({v.units for v in variants})
+    u = ", ".join(units)
+    ctl = control_trial(spec, exp)
+    assert ctl is not None
+    ctl_v = next(v for v in variants if v.trial == ctl.name)
+    f_path, f_joint, f_norm, f_ctl, f_hist = spec.figures
+    deci = (f"Lines drawn with at most {plots.MAX_POINTS} points per series "
+            "(minimum and maximum of each bucket of samples).")  # fmt: skip
+    items = [
+        (f_path, "Tip path", plots.fig_tip_path(variants),
+         "Cartesian tip path (x, y) [m] followed with each variant (solid) and the "
+         "reference path (dashed), from forward kinematics of the joint angles.", all_src),
+        (f_joint, "Joint tracking", plots.fig_joint_tracking(variants),
+         f"Joint angles q1 (top) and q2 (bottom) [{u}] of each variant (solid) and the "
+         f"reference (dashed) against time. {deci}", all_src),
+        (f_norm, "Error norm", plots.fig_error_norm(variants),
+         f"Error norm ||e|| = sqrt(e1^2 + e2^2) [{u}] against time for each variant. {deci}",
+         all_src),
+        (f_ctl, "Control actions", plots.fig_control(ctl_v),
+         f"Control actions u1 (top) and u2 (bottom) and the neural compensation delta_hat "
+         f"(eq. 19) of trial {ctl.name} ({ctl.metrics.get('controller', '?')} + "
+         f"{ctl.metrics.get('saturation', '?')}). {deci}", [f"{exp.name}/{ctl.name}"]),
+        (f_hist, "Error distributions", plots.fig_error_hist(variants),
+         f"Histograms of e1 (left) and e2 (right) [{u}] over all samples, one row per "
+         f"variant ({plots.HIST_BINS} bins). {hist_tail_text(variants)}", all_src),
+    ]  # fmt: skip
+    out = []
+    for fid, title, fig, caption, src in items:
+        svg = save_figure(fig, fig_dir, fid)
+        out.append(FigureOut(fid, int(fid[3:]), title, caption, src, inline_svg(svg, fid)))
+    return out
+
+
+def saturation_figure(fig_dir: Path) -> FigureOut:
+    """Fig. 2 from the saturation registry."""
+    from scararepro.core.saturation import DESCRIPTIONS, SATURATIONS
+    from scararepro.report import plots
+
+    fig = plots.fig_saturations(SATURATIONS)
+    svg = save_figure(fig, fig_dir, "fig02")
+    desc = "; ".join(f"{k}: {DESCRIPTIONS.get(k) or k}" for k in SATURATIONS)
+    return FigureOut(
+        "fig02", 2, "Saturation functions",
+        f"The saturation functions of the control law (eq. 12) on [-{plots.SAT_X_RANGE:g}, "
+        f"{plots.SAT_X_RANGE:g}], from the registry scararepro.core.saturation.SATURATIONS "
+        f"({desc}). No trial data.",
+        [], inline_svg(svg, "fig02"),
+    )  # fmt: skip
+
+
+# ----------------------------------------------------------------------------- docs
+#: Where the report writes its copy of the packaged ``docs/model.md`` (relative to out_dir).
+MODEL_DOC = "docs/model.md"
+
+
+def model_doc_text() -> str | None:
+    """The packaged ``docs/model.md`` (``scararepro/data/docs``), or None if unreadable."""
+    from scararepro.packaged import doc_text
+
+    try:
+        return doc_text("model.md")
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
+def model_doc_sections(path: Path | None = None, max_chars: int = 700) -> list[dict[str, str]]:
+    """``##`` / ``###`` sections of ``docs/model.md`` with their first prose paragraph.
+
+    Parameters
+    ----------
+    path : Path, optional
+        A markdown file; the packaged ``docs/model.md`` when None.
+    max_chars : int
+        The paragraph is cut here.
+
+    Returns
+    -------
+    list of dict
+        ``{level, heading, text}`` per section (``level`` is "2" or "3"); tables and code
+        blocks are skipped; empty when the file is absent.
+    """
+    if path is None:
+        text = model_doc_text()
+        if text is None:
+            return []
+    elif not path.is_file():
+        return []
+    else:
+        text = path.read_text(encoding="utf-8", errors="replace")
+    heads = list(re.finditer(r"^(#{2,3})\s+(.+?)\s*$", text, flags=re.M))
+    out = []
+    for k, m in enumerate(heads):
+        end = heads[k + 1].start() if k + 1 < len(heads) else len(text)
+        body = re.sub(r"```.*?```", "", text[m.end() : end], flags=re.S)
+        paras = [p.strip() for p in body.split("\n\n") if p.strip()]
+        prose = [p for p in paras if not p.startswith(("|", "#", "<"))]
+        first = " ".join(prose[0].split()) if prose else ""
+        if len(first) > max_chars:
+            first = first[:max_chars].rstrip() + " ..."
+        out.append({"level": str(len(m.group(1))), "heading": m.group(2), "text": first})
+    return out
+
+
+# ----------------------------------------------------------------------------- assembly
+def _sweep_html(runs_dir: Path, fig_dir: Path):
+    """The Sweeps section (:func:`scararepro.report.sweep_section.render`), already escaped HTML."""
+    from scararepro.report import sweep_section as report_sweep
+
+    return Markup(report_sweep.render(runs_dir, fig_dir))  # noqa: S704 - escaped by render
+
+
+def _differences(paper: dict[str, ExperimentData], ref) -> list[str]:
+    """Sentences naming each row where our unit-free numbers differ from the paper's."""
+    out = []
+    ours = {s.table: paper[s.name].metrics for s in PAPER_EXPERIMENTS if s.name in paper}
+    for r in claims.paper_itae_over_iae(ref, ours):
+        if r.our_ratio is not None and abs(r.our_ratio - r.paper_ratio) > (
+            claims.RATIO_DIFF_TOL * r.paper_ratio
+        ):
+            out.append(
+                f"Table {r.table.removeprefix('table')}, {r.row}: ITAE / IAE is "
+                f"{fmt_num(r.our_ratio)} s here (T = {fmt_num(r.our_T)} s) and "
+                f"{fmt_num(r.paper_ratio)} s in the paper (see the audit)."
+            )
+    for spec in PAPER_EXPERIMENTS:
+        exp = paper.get(spec.name)
+        if exp is None:
+            continue
+        for d in claims.ratio_differences(spec.table, exp.metrics, ref):
+            base = claims.RATIO_REFERENCE[spec.table]
+            out.append(
+                f"Table {spec.table_number}, {d.row}: {d.metric} / {base}"
+                f" is {fmt_num(d.ours)} here and {fmt_num(d.paper)} in the paper "
+                f"(differs by more than {claims.RATIO_DIFF_TOL:.0%})."
+            )
+        for t in exp.trials:
+            if t.status != "ok":
+                out.append(f"{spec.name}/{t.name} diverged ({t.metrics.get('reason')}).")
+    return out
+
+
+def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
+    """Build the report of ``runs_dir`` under ``out_dir``; return the path of ``index.html``.
+
+    Raises
+    ------
+    ResultsError : the results folder (or the paper's reference values) is missing or damaged.
+    PdfUnavailable : ``pdf`` was requested but WeasyPrint cannot be imported (the HTML and
+        every figure and table are written first).
+    """
+    import jinja2
+    import matplotlib
+
+    runs_dir, out_dir = Path(runs_dir), Path(out_dir)
+    paper, other = load_results(runs_dir)  # first: a missing folder is named as such
+    ref = load_reference()
+    fig_dir, tab_dir = out_dir / "figures", out_dir / "tables"
+    clean_report_dir(out_dir)
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    tab_dir.mkdir(parents=True, exist_ok=True)
+
+    sections = []
+    with matplotlib.rc_context(RC):  # type: ignore[arg-type]
+        fig2 = saturation_figure(fig_dir)
+        for spec in PAPER_EXPERIMENTS:
+            exp = paper.get(spec.name)
+            sec: dict[str, Any] = {"spec": spec, "exp": exp, "figures": [], "table": None}
+            if exp is not None:
+                tab = build_table(spec, exp, ref)
+                write_bytes(tab_dir / f"{spec.table}.csv", tab.to_csv().encode())
+                write_bytes(tab_dir / f"{spec.table}.md", tab.to_markdown().encode())
+                write_bytes(tab_dir / f"{spec.table}.tex", tab.to_latex().encode())
+                sec["table"] = tab
+                sec["figures"] = experiment_figures(spec, exp, fig_dir)
+            sections.append(sec)
+        sweep_html = _sweep_html(runs_dir, fig_dir)
+
+    e1 = paper.get("exp1-controllers")
+    e2 = paper.get("exp2-saturations")
+    grnn = [(f"{e.name}/{t.name}", t.metrics) for e in (e1, e2) if e is not None for t in e.trials]
+    verdicts = claims.evaluate_claims(ref, e1.metrics if e1 else {}, e2.metrics if e2 else {}, grnn)
+    ours_by_table = {s.table: paper[s.name].metrics for s in PAPER_EXPERIMENTS if s.name in paper}
+    cond47 = [
+        (f"{e.name}", row)
+        for e in (*paper.values(), *other)
+        for c in e.manifest.get("resolved_config") or []
+        if isinstance(c, dict)
+        for row in claims.condition47_for_config(c)
+    ]
+    docs = model_doc_sections()
+    doc_text = model_doc_text()
+    if doc_text is not None:  # the link points at a copy beside index.html: works installed
+        (out_dir / MODEL_DOC).parent.mkdir(parents=True, exist_ok=True)
+        write_bytes(out_dir / MODEL_DOC, doc_text.encode("utf-8"))
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(Path(__file__).parent / "templates"),
+        autoescape=True,
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+    )
+    env.filters["num"] = fmt_num
+    env.filters["value"] = fmt_value
+    env.globals["status_text"] = status_text
+    html = env.get_template("report.html.j2").render(
+        version=__version__,
+        ref=ref,
+        runs_dir=str(runs_dir),
+        fig2=fig2,
+        sections=sections,
+        verdicts=verdicts,
+        ratio_rows=claims.paper_itae_over_iae(ref, ours_by_table),
+        duplicates=claims.duplicated_rows(ref),
+        skew=claims.skew_audit(),
+        cond47=cond47,
+        differences=_differences(paper, ref),
+        docs=docs,
+        docs_link=MODEL_DOC if doc_text is not None else None,
+        sweep_html=sweep_html,
+        other=[(e, *metrics_table(e)) for e in other],
+        experiments=[*paper.values(), *other],
+        claims_mod=claims,
+        paper_specs=PAPER_EXPERIMENTS,
+        metrics_table=metrics_table,
+        css=Markup(  # noqa: S704 - our own stylesheet, trusted; escaping would break it
+            (Path(__file__).parent / "templates" / "report.css").read_text(encoding="utf-8")
+        ),
+    )
+    index = out_dir / HTML
+    write_bytes(index, html.encode("utf-8"))
+    try:
+        if pdf:
+            write_pdf(html, out_dir / PDF, base_url=out_dir)
+    finally:  # also without the PDF: the manifest lists what this build did write
+        write_bytes(out_dir / MANIFEST, manifest_bytes(out_dir, f"scararepro {__version__}"))
+    return index
+
+
+def write_pdf(html: str, path: Path, base_url: Path | None = None) -> None:
+    """Render ``html`` to ``path`` with WeasyPrint (raises PdfUnavailable if absent)."""
+    try:
+        import weasyprint
+    except (ImportError, OSError) as exc:  # OSError: WeasyPrint present but pango missing
+        raise PdfUnavailable(
+            f"report.pdf not written: WeasyPrint cannot be imported ({exc}); install the "
+            "'pdf' extra (pip install -e '.[pdf]') or pass --no-pdf"
+        ) from None
+    import logging
+
+    logging.getLogger("weasyprint").setLevel(logging.ERROR)
+    logging.getLogger("fontTools").setLevel(logging.ERROR)
+    blob = weasyprint.HTML(string=html, base_url=str(base_url or path.parent)).write_pdf()
+    assert blob is not None
+    write_bytes(path, blob)
+
+
+__all__: Sequence[str] = (
+    "FIGURES",
+    "PAPER_EXPERIMENTS",
+    "PdfUnavailable",
+    "build_report",
+    "build_table",
+    "load_results",
+)

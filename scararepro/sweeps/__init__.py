@@ -1,0 +1,1 @@
+"""Sweeps: the spec and its expansion, running them, and where trials run (executors)."""
