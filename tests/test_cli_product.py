@@ -137,6 +137,7 @@ def test_sweep_set_is_applied_last_and_refused_on_a_swept_key(cli, tmp_path):
     assert set(df["T"]) == {0.2}, "--set wins over the spec's defaults (T: 0.3)"
     man = read_manifest(out / "prec")
     assert {t["controller"]["gains"]["b2"] for t in man["resolved_config"]} == {9.0}
+    assert man["overrides"] == ["timing.T=0.2", "controller.gains.b2=9"]
     assert json.loads(res.stdout)["ran"] == 2
     # without the --set, the stored trials are another config: refused, named, until --fresh
     _one_line_error(cli(*args, "--json"), "timing.T 0.2 -> 0.3", "--fresh")

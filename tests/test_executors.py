@@ -16,7 +16,8 @@ from scararepro.sweeps.executors import (
     SerialExecutor,
     make_executor,
 )
-from scararepro.sweeps.run import SWEEP_TABLE, load_sweep, run_sweep
+from scararepro.sweeps.run import SWEEP_TABLE, run_sweep
+from scararepro.sweeps.spec import load_sweep
 
 SPEC = {"grid": {"saturation.kind": ["tanh", "sat"]}, "replicates": 2}
 

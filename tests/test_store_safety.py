@@ -445,7 +445,8 @@ def _write_sweep(tmp_path: Path, store: bool = False, n: int = 2) -> Path:
 
 
 def test_sweep_does_not_claim_stored_trials_whose_folders_hold_other_files(tmp_path):
-    from scararepro.sweeps.run import load_sweep, run_sweep
+    from scararepro.sweeps.run import run_sweep
+    from scararepro.sweeps.spec import load_sweep
 
     out = tmp_path / "runs"
     sw = load_sweep(_write_sweep(tmp_path, store=True, n=3))
@@ -474,7 +475,8 @@ def test_sweep_does_not_claim_stored_trials_whose_folders_hold_other_files(tmp_p
 
 
 def test_sweep_with_a_differing_config_is_refused(tmp_path):
-    from scararepro.sweeps.run import load_sweep, run_sweep
+    from scararepro.sweeps.run import run_sweep
+    from scararepro.sweeps.spec import load_sweep
 
     out = tmp_path / "runs"
     f = _write_sweep(tmp_path)

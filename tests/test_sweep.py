@@ -17,7 +17,8 @@ import yaml
 from scararepro.config import ConfigError, TrialConfig
 from scararepro.results.storage import read_json
 from scararepro.sweeps.executors import SerialExecutor
-from scararepro.sweeps.run import SWEEP_TABLE, SweepSpec, load_sweep, run_sweep, sweep_points
+from scararepro.sweeps.run import SWEEP_TABLE, run_sweep
+from scararepro.sweeps.spec import SweepSpec, load_sweep, sweep_points
 
 T_SHORT = 0.3  # [s] trial length of every sweep test (300 samples)
 

@@ -113,7 +113,8 @@ def test_real_sweep_renders_and_the_report_loader_accepts_it(tmp_path):
     from test_sweep import write_spec
 
     from scararepro.sweeps.executors import SerialExecutor
-    from scararepro.sweeps.run import load_sweep, run_sweep
+    from scararepro.sweeps.run import run_sweep
+    from scararepro.sweeps.spec import load_sweep
 
     for store in (False, True):
         sub = f"runs{int(store)}"

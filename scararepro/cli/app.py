@@ -468,10 +468,11 @@ def sweep(
     verbose: Verbose = False,
 ) -> None:
     """Expand SPEC (grid / zip / random, replicates), run every trial, store sweep.parquet."""
+    from scararepro.cli.console import run_with_progress
     from scararepro.config import ConfigError
     from scararepro.results.storage import ResultsError
     from scararepro.sweeps.executors import ExecutorError, make_executor
-    from scararepro.sweeps.run import load_sweep, run_with_progress
+    from scararepro.sweeps.spec import load_sweep
 
     try:
         sw = load_sweep(spec, set_ or [])

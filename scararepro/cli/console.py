@@ -1,4 +1,4 @@
-"""Terminal output of ``scararepro run``: what is running, then a summary.
+"""Terminal output of ``scararepro run`` and ``scararepro sweep``: progress, then a summary.
 
 On a terminal the summary is a rich table; in a pipe (stdout not a terminal) it is plain
 text, one line a trial, never cut; ``--json`` prints a JSON document instead. Progress goes
@@ -13,12 +13,15 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 from rich.console import Console
 from rich.table import Table
 
 from scararepro.config import Experiment, TrialConfig
 from scararepro.results.runner import TrialOutcome, run_experiment
+from scararepro.sweeps.run import SWEEP_TABLE, SweepSummary, run_sweep
+from scararepro.sweeps.spec import Sweep, SweepTrial, replicates_are_identical
 
 _COLUMNS = ("trial", "status", "IAE", "ITAE", "max|e1|", "max|e2|", "chatter u1 %", "")
 
@@ -186,3 +189,146 @@ def print_dry_run(
         print(f"# {exp.name}/{item['name']}: {item['action']}")
         print(yaml.safe_dump(item["config"], sort_keys=False).rstrip())
         print("---")
+
+
+# --------------------------------------------------------------------------- sweeps
+def run_with_progress(
+    sw: Sweep,
+    out_dir: Path,
+    *,
+    executor=None,
+    resume: bool = True,
+    engine: str = "auto",
+    show: bool = True,
+    quiet: bool = False,
+    verbose: bool = False,
+) -> tuple[SweepSummary | None, int]:
+    """Run ``sw`` with a rich progress bar on stderr and a summary on stdout.
+
+    ``quiet`` prints only warnings and errors (no table, no summary line); ``verbose`` adds
+    one line per finished trial. In a pipe, the summary table is plain text.
+
+    Returns ``(summary, exit code)``: 0 if every trial is ok or diverged, 1 if some trial
+    raised (status ``error``; it is retried on rerun), 130 on Ctrl-C (summary ``None``).
+    """
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TaskProgressColumn,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    err = Console(stderr=True)
+    if replicates_are_identical(sw):
+        err.print(
+            f"warning: {sw.name}: the {sw.spec.replicates} replicates differ only in seeds "
+            "that nothing uses (no plant.noise, no MLP seed key): they will be identical",
+            markup=False, highlight=False,
+        )  # fmt: skip
+    progress = Progress(
+        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+        TaskProgressColumn(), TextColumn("{task.fields[rate]}"), TimeElapsedColumn(),
+        TextColumn("ETA"), TimeRemainingColumn(),
+        TextColumn("diverged {task.fields[diverged]}  error {task.fields[errors]}"),
+        console=err, disable=not show, transient=False,
+    )  # fmt: skip
+    state = {"diverged": 0, "errors": 0, "ran": 0, "t0": time.perf_counter()}
+    task = progress.add_task(sw.name, total=len(sw.trials), rate="", diverged=0, errors=0)
+
+    notes: list[str] = []
+
+    def on_plan(total: int, to_run: int) -> None:
+        for note in notes[:5]:
+            err.print(f"note: {note}", markup=False, highlight=False)
+        if len(notes) > 5:
+            err.print(f"note: and {len(notes) - 5} more stored trials are rerun", markup=False)
+        if total > to_run and not quiet:
+            err.print(f"{sw.name}: {total - to_run} of {total} trials already stored (skipped)")
+        progress.start()
+
+    def on_result(st: SweepTrial, row: dict, skipped: bool) -> None:
+        s = row.get("status")
+        if verbose and not skipped:
+            err.print(
+                f"{st.config.name}: {s}, IAE {row.get('IAE')}, engine {row.get('engine')}",
+                markup=False, highlight=False,
+            )  # fmt: skip
+        state["diverged"] += s == "diverged"
+        state["errors"] += s == "error"
+        if not skipped:
+            state["ran"] += 1
+        dt = time.perf_counter() - state["t0"]
+        rate = f"{state['ran'] / dt:.2f} trials/s" if state["ran"] and dt > 0 else ""
+        progress.update(
+            task, advance=1, rate=rate, diverged=state["diverged"], errors=state["errors"]
+        )
+
+    try:
+        try:  # the bar starts once the plan is made (a refused sweep prints only its error)
+            summary = run_sweep(
+                sw, out_dir, executor=executor, resume=resume, engine=engine,
+                on_result=on_result, on_plan=on_plan, on_note=notes.append,
+            )  # fmt: skip
+        finally:
+            progress.stop()
+    except KeyboardInterrupt:
+        err.print("interrupted: finished trials are kept in sweep.parquet; run again to resume")
+        return None, 130
+    c = summary.counts
+    if quiet:
+        return summary, 1 if c.get("error", 0) else 0
+    if sys.stdout.isatty():
+        Console().print(sweep_summary_table(sw, summary.out_dir / SWEEP_TABLE))
+    else:  # a pipe: plain lines, never cut
+        table = sweep_summary_table(sw, summary.out_dir / SWEEP_TABLE)
+        table.box = None
+        Console(width=10_000, no_color=True).print(table)
+    err.print(
+        f"{sw.name}: {summary.total} trials ({summary.ran} run, {summary.skipped} stored): "
+        f"ok {c.get('ok', 0)}, diverged {c.get('diverged', 0)}, error {c.get('error', 0)}; "
+        f"{summary.wall_s:.1f} s -> {summary.out_dir / SWEEP_TABLE}",
+        markup=False, highlight=False,
+    )  # fmt: skip
+    if summary.dropped_stale:
+        err.print(
+            f"note: {summary.dropped_stale} stored trials are not in this spec and were dropped"
+        )
+    return summary, 1 if c.get("error", 0) else 0
+
+
+def sweep_summary_table(sw: Sweep, table_path: Path):
+    """A rich table: per variant and non-numeric swept value, n, status counts, mean IAE."""
+    import pandas as pd
+    from rich.table import Table
+
+    from scararepro.core.stats import mean_ci
+
+    df = pd.read_parquet(table_path)
+    cats = [
+        k for k in sw.swept_keys if k in df.columns and not pd.api.types.is_numeric_dtype(df[k])
+    ]
+    keys = ["variant", *cats]
+    table = Table(title=f"{sw.name}: IAE mean [95% CI] over ok trials")
+    for k in (*keys, "n", "ok", "diverged", "error", "IAE"):
+        table.add_column(k, justify="left" if k in keys else "right")
+    units = df["units"].dropna().iloc[0] if df["units"].notna().any() else ""
+    for vals, g in df.groupby(keys, sort=False, dropna=False):
+        vals = vals if isinstance(vals, tuple) else (vals,)
+        ok = g.loc[g["status"] == "ok", "IAE"].to_numpy(dtype=float) if "IAE" in g else np.zeros(0)
+        if len(ok) >= 2:
+            ci = mean_ci(ok)
+            iae = f"{ci.mean:.4g} [{ci.low:.4g}, {ci.high:.4g}] {units}·s"
+        elif len(ok) == 1:
+            iae = f"{ok[0]:.4g} {units}·s"
+        else:
+            iae = "-"
+        counts = g["status"].value_counts()
+        table.add_row(
+            *(str(v) for v in vals), str(len(g)), str(counts.get("ok", 0)),
+            str(counts.get("diverged", 0)), str(counts.get("error", 0)), iae,
+        )  # fmt: skip
+    return table

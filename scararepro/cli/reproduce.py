@@ -23,7 +23,7 @@ from scararepro.packaged import INIT_FOLDERS, packaged, packaged_files
 
 if TYPE_CHECKING:  # heavy modules load only when a command runs
     from scararepro.config import Experiment
-    from scararepro.sweeps.run import Sweep
+    from scararepro.sweeps.spec import Sweep
 
 #: Where the studies are, relative to the folder that ``reproduce`` runs in.
 STUDIES = "configs/studies"
@@ -104,7 +104,7 @@ def make_plan(root: Path) -> Plan:
     """
     from scararepro.config import load_experiment
     from scararepro.report.build import PAPER_EXPERIMENTS
-    from scararepro.sweeps.run import load_sweep
+    from scararepro.sweeps.spec import load_sweep
 
     root = Path(root)
     hint = f"(run `scararepro init {root}` to write the configs)"
@@ -121,9 +121,8 @@ def make_plan(root: Path) -> Plan:
 
 def run_plan(plan: Plan, runs: Path) -> int:
     """Run the experiments, then the sweeps (both resume); return the first non-zero code."""
-    from scararepro.cli.console import run_with_console
+    from scararepro.cli.console import run_with_console, run_with_progress
     from scararepro.sweeps.executors import make_executor
-    from scararepro.sweeps.run import run_with_progress
 
     for exp in plan.experiments:
         code = run_with_console(exp, runs, resume=True, profile=False, t_import=0.0)

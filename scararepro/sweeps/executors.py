@@ -1,9 +1,10 @@
 """Where sweep trials run: in this process, on local processes, or on a Dask cluster.
 
-Every executor runs the same picklable task function (:func:`run_task`) on the same task
-payloads (trial configs as JSON dicts), so a sweep gives bit-identical metrics whichever
-executor runs it. An executor yields results as they complete (order is not kept; the
-sweep table is sorted by trial index afterwards).
+Every executor runs the same picklable task function (a sweep's
+:func:`scararepro.sweeps.run.run_task`) on the same task payloads, so a sweep gives
+bit-identical metrics whichever executor runs it. Nothing here knows what a trial is.
+An executor yields results as they complete (order is not kept; the sweep table is
+sorted by trial index afterwards).
 
 * :class:`LocalExecutor` — ``workers`` local processes (default ``os.cpu_count()``), one
   task at a time each over a pipe; ``workers=1`` runs in this process. Workers ignore
@@ -33,7 +34,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from multiprocessing.connection import wait as mp_wait
 from multiprocessing.process import BaseProcess
@@ -42,49 +43,6 @@ from typing import Any, Protocol
 
 class ExecutorError(Exception):
     """An executor that cannot start (missing extra, bad address). ``str()`` is one line."""
-
-
-@dataclass(frozen=True)
-class TrialTask:
-    """Trial configs (``TrialConfig.model_dump(mode="json")``) to run in one call."""
-
-    configs: list[dict]
-    store_series: bool = False
-    #: ``auto`` (compiled engine when it supports the config), ``reference`` or ``numba``.
-    engine: str = "auto"
-
-
-@dataclass
-class TrialResult:
-    """A trial's ``metrics.json`` payload (status ok | diverged | error) and its series."""
-
-    metrics: dict
-    series: Any = None
-    seconds: float = 0.0
-    extra: dict = field(default_factory=dict)
-
-
-def _run_one(cfg_json: dict, store_series: bool, engine: str = "auto") -> TrialResult:
-    import time
-
-    from scararepro.config import TrialConfig
-    from scararepro.core import loop
-    from scararepro.results import records
-
-    cfg = TrialConfig.model_validate(cfg_json)
-    t0 = time.perf_counter()
-    try:
-        res, used = loop.run(cfg, engine=engine)
-        m = records.sim_record(cfg, res, used)
-        series = res.to_pandas() if store_series else None
-    except Exception as exc:  # recorded as an error trial; the sweep goes on
-        m, series = records.error_record(cfg, f"{type(exc).__name__}: {exc}"), None
-    return TrialResult(m, series, time.perf_counter() - t0)
-
-
-def run_task(task: TrialTask) -> list[TrialResult]:
-    """Run every trial of ``task`` (the function every executor calls)."""
-    return [_run_one(c, task.store_series, task.engine) for c in task.configs]
 
 
 @dataclass
