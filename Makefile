@@ -22,10 +22,11 @@ install: $(VENV)/.installed ## Create .venv and install the package with all ext
 test: install ## Run the test suite (unit, property, doctest); exit 5 (no tests) counts as a failure
 	$(PY) -m pytest tests scararepro README.md --doctest-modules --doctest-glob=README.md
 
-lint: install ## ruff lint + format check, mypy type check
+lint: install ## ruff lint + format check, mypy type check, import layers (import-linter)
 	$(VENV)/bin/ruff check scararepro tests benchmarks
 	$(VENV)/bin/ruff format --check scararepro tests benchmarks
 	$(VENV)/bin/mypy scararepro
+	$(VENV)/bin/lint-imports
 
 format: install ## Apply ruff format and autofixes
 	$(VENV)/bin/ruff format scararepro tests benchmarks

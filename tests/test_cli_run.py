@@ -10,7 +10,7 @@ import sys
 import numpy as np
 from conftest import write_experiment
 
-from scararepro.core.sim import SERIES_COLUMNS
+from scararepro.core.scenario import SERIES_COLUMNS
 from scararepro.results.storage import read_manifest, read_metrics, read_series
 
 TRIALS = [

@@ -19,7 +19,7 @@ from scararepro.cli.app import app
 from scararepro.config import ConfigError, LogTrialConfig, MetricsConfig, load_experiment
 from scararepro.core import metrics
 from scararepro.core.model import forward_kinematics
-from scararepro.core.sim import SERIES_COLUMNS
+from scararepro.core.scenario import SERIES_COLUMNS
 from scararepro.results import logs, records
 
 DATA = Path(__file__).resolve().parent / "data" / "logs"

@@ -18,7 +18,8 @@ from scararepro.core.model import (
     nominal_params,
     with_payload,
 )
-from scararepro.core.sim import plant_params, rk4_step
+from scararepro.core.scenario import plant_params
+from scararepro.core.sim import rk4_step
 
 Q_GRID = [
     np.array([q1, q2])

@@ -17,7 +17,7 @@ from matplotlib.figure import Figure
 from matplotlib.text import Text
 
 from scararepro.core.saturation import SATURATIONS
-from scararepro.core.sim import SERIES_COLUMNS
+from scararepro.core.scenario import SERIES_COLUMNS
 from scararepro.report import figures, plots
 
 DEG = 180.0 / np.pi

@@ -342,7 +342,7 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, s
     compiled first-class functions ``float64(float64)`` (:func:`compiled_saturation`).
 
     ``noise`` has a row per measurement taken (the reference draws only then); ``fault``
-    is ``sim.fault_mask`` as int8, or empty when faults are off.
+    is ``scenario.fault_mask`` as int8, or empty when faults are off.
 
     Returns ``(code, last, fallbacks, dq_abs_max)``: ``last`` samples were recorded.
     """

@@ -11,7 +11,7 @@ import numpy as np
 
 from scararepro.config import TrialConfig
 from scararepro.core.model import bias, forward_dynamics, mass_matrix, nominal_params
-from scararepro.core.sim import plant_params
+from scararepro.core.scenario import plant_params
 from scararepro.core.trajectories import reference
 
 

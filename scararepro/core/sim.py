@@ -24,20 +24,12 @@ from scararepro.config import TrialConfig
 from scararepro.core.controllers import SMC, sliding_variable
 from scararepro.core.model import ArmParams, forward_dynamics
 from scararepro.core.scenario import (
-    SERIES_COLUMNS,
     SimResult,
     fault_mask,
     n_samples,
     plant_params,
     reference_arrays,
 )
-
-#: Re-exported for modules written before :mod:`scararepro.core.scenario` held them
-#: (mismatch.py, logs.py and some tests import them from here).
-__all__ = [
-    "SERIES_COLUMNS", "SimResult", "fault_mask", "n_samples", "plant_params", "rk4_step",
-    "simulate",
-]  # fmt: skip
 
 
 def rk4_step(

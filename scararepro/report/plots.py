@@ -54,7 +54,7 @@ class Variant:
     Attributes
     ----------
     trial : the trial's name, used as its label.
-    series : columns of :data:`scararepro.core.sim.SERIES_COLUMNS` (angles and errors in rad,
+    series : columns of :data:`scararepro.core.scenario.SERIES_COLUMNS` (angles and errors in rad,
         tip positions in m); ``delta_hat1/2`` and ``x, y, x_ref, y_ref`` may be absent.
     units : ``"deg"`` or ``"rad"``, the unit in which angles and errors are drawn.
     status : ``"ok"`` or ``"diverged"``.

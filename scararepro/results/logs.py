@@ -656,14 +656,14 @@ def read_trial_log(cfg: LogTrialConfig, *, strict: bool = False) -> LogData:
 
 # --------------------------------------------------------------------------- result shape
 def to_series(data: LogData, alpha, links: tuple[float, float]) -> pd.DataFrame:
-    """The stored series (``scararepro.core.sim.SERIES_COLUMNS``) of a log.
+    """The stored series (``scararepro.core.scenario.SERIES_COLUMNS``) of a log.
 
     ``e``, ``r`` are derived with ``alpha``; x, y by forward kinematics with ``links`` [m];
     ``delta_hat`` is NaN when not logged; ``w_norm_a``, ``w_norm_b`` are always NaN (a log
     does not know the observer's weights).
     """
     from scararepro.core.model import forward_kinematics
-    from scararepro.core.sim import SERIES_COLUMNS
+    from scararepro.core.scenario import SERIES_COLUMNS
 
     e, r = tracking_errors(data.q, data.dq, data.q_ref, data.dq_ref, alpha)
     n = len(data.t)

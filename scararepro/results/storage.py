@@ -4,7 +4,7 @@ Layout (``RESULTS_SCHEMA = 1``)::
 
     DIR/<experiment>/manifest.json          run provenance, resolved config, trial list
     DIR/<experiment>/<trial>/metrics.json   float metrics + status ("ok" | "diverged")
-    DIR/<experiment>/<trial>/series.parquet time series, columns scararepro.core.sim.SERIES_COLUMNS
+    DIR/<experiment>/<trial>/series.parquet time series (columns core.scenario.SERIES_COLUMNS)
 
 Every file is written to a temporary sibling and renamed into place, so a reader never
 sees a half-written file and an interrupted run never corrupts a finished one. A trial is
