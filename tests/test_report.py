@@ -396,18 +396,31 @@ def test_pdf_unavailable_is_reported(monkeypatch, tmp_path):
         report.write_pdf("<p>x</p>", tmp_path / "r.pdf")
 
 
-def test_model_doc_sections(tmp_path):
+def test_model_doc_sections_are_rendered_markdown_never_cut(tmp_path):
     doc = tmp_path / "model.md"
+    long = " ".join(["word"] * 400) + " end."
     doc.write_text(
-        "# Title\n\nintro\n\n## 1. Equations\n\n| a | b |\n|---|---|\n\n```\ncode\n```\n\n"
-        "First   prose\nparagraph.\n\nSecond.\n\n### 1.1 Sub\nsub text\n"
+        "# Title\n\nintro\n\n## 1. `Equations`\n\n| a | b |\n|---|---|\n\n```\ncode\n```\n\n"
+        "First   **prose**\nwith `x = 1`.\n\nSecond.\n\n### 1.1 Sub\nThe plant:\n\n* a\n* b\n\n"
+        f"### 1.2 Long\n{long}\n\n### 1.3 Raw\n<script>x</script> and 1 < 2\n"
     )
     out = report.model_doc_sections(doc)
-    assert out == [
-        {"level": "2", "heading": "1. Equations", "text": "First prose paragraph."},
-        {"level": "3", "heading": "1.1 Sub", "text": "sub text"},
-    ]
+    assert [d["level"] for d in out] == ["2", "3", "3", "3"]
+    assert out[0]["heading"] == "1. <code>Equations</code>"
+    html0 = " ".join(out[0]["html"].split())
+    assert html0.startswith("<table>") and "<pre><code>code </code></pre>" in html0, html0
+    assert html0.endswith("<p>First <strong>prose</strong> with <code>x = 1</code>.</p>")
+    assert "<li>a</li>" in out[1]["html"] and out[1]["html"].startswith("<p>The plant:</p>")
+    assert out[2]["html"].rstrip().endswith("end.</p>"), "a long paragraph is quoted whole"
+    assert "<script>" not in out[3]["html"] and "&lt;script&gt;" in out[3]["html"]
     assert report.model_doc_sections(tmp_path / "absent.md") == []
+
+
+def test_packaged_model_doc_quotes_have_no_raw_markdown():
+    for d in report.model_doc_sections():
+        text = re.sub(r"<code>.*?</code>", "", str(d["html"]), flags=re.S)
+        assert "**" not in text and "`" not in text and not text.rstrip().endswith("...</p>"), d
+        assert not re.search(r":</p>\s*$", str(d["html"])), ("colon with nothing after", d)
 
 
 def test_cli_report_happy_path_and_missing_weasyprint(small_runs, cli, tmp_path, monkeypatch):

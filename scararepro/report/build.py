@@ -559,21 +559,48 @@ def model_doc_text() -> str | None:
         return None
 
 
-def model_doc_sections(path: Path | None = None, max_chars: int = 700) -> list[dict[str, str]]:
-    """``##`` / ``###`` sections of ``docs/model.md`` with their first prose paragraph.
+def _md() -> Any:
+    """The markdown renderer of quoted docs: CommonMark + tables, raw HTML escaped."""
+    from markdown_it import MarkdownIt
+
+    return MarkdownIt("commonmark", {"html": False}).enable("table")
+
+
+def _opening(md: Any, body: str) -> str:
+    """The markdown of a section's opening: every block up to its first paragraph (a formula
+    before it stays), plus the block that paragraph introduces when it ends with a colon.
+
+    Blocks are found with the parser's own block map, so code and tables stay whole.
+    """
+    lines = body.splitlines()
+    blocks = [t for t in md.parse(body) if t.level == 0 and t.map and t.nesting >= 0]
+    for i, tok in enumerate(blocks):
+        if tok.type != "paragraph_open":
+            continue
+        stop = tok.map[1]
+        if lines[stop - 1].rstrip().endswith(":") and i + 1 < len(blocks):
+            stop = blocks[i + 1].map[1]
+        return "\n".join(lines[blocks[0].map[0] : stop])
+    return ""
+
+
+def model_doc_sections(path: Path | None = None) -> list[dict[str, Any]]:
+    """``##`` / ``###`` sections of ``docs/model.md``, each with its opening, as HTML.
+
+    The opening is the section's first prose block, whole (never cut), plus the block it
+    introduces when it ends with a colon (a list, a table or a formula), rendered by a
+    CommonMark parser (markdown-it-py), so backticks and emphasis read as they should.
 
     Parameters
     ----------
     path : Path, optional
         A markdown file; the packaged ``docs/model.md`` when None.
-    max_chars : int
-        The paragraph is cut here.
 
     Returns
     -------
     list of dict
-        ``{level, heading, text}`` per section (``level`` is "2" or "3"); tables and code
-        blocks are skipped; empty when the file is absent.
+        ``{level, heading, html}`` per section (``level`` is "2" or "3";
+        ``heading`` and ``html`` are safe markup); empty when the file is absent.
     """
     if path is None:
         text = model_doc_text()
@@ -583,17 +610,19 @@ def model_doc_sections(path: Path | None = None, max_chars: int = 700) -> list[d
         return []
     else:
         text = path.read_text(encoding="utf-8", errors="replace")
+    md = _md()
     heads = list(re.finditer(r"^(#{2,3})\s+(.+?)\s*$", text, flags=re.M))
     out = []
     for k, m in enumerate(heads):
         end = heads[k + 1].start() if k + 1 < len(heads) else len(text)
-        body = re.sub(r"```.*?```", "", text[m.end() : end], flags=re.S)
-        paras = [p.strip() for p in body.split("\n\n") if p.strip()]
-        prose = [p for p in paras if not p.startswith(("|", "#", "<"))]
-        first = " ".join(prose[0].split()) if prose else ""
-        if len(first) > max_chars:
-            first = first[:max_chars].rstrip() + " ..."
-        out.append({"level": str(len(m.group(1))), "heading": m.group(2), "text": first})
+        quote = _opening(md, text[m.end() : end])
+        out.append(
+            {
+                "level": str(len(m.group(1))),
+                "heading": Markup(md.renderInline(m.group(2))),  # noqa: S704 - HTML escaped
+                "html": Markup(md.render(quote)) if quote else Markup(""),  # noqa: S704
+            }
+        )
     return out
 
 
