@@ -214,3 +214,14 @@ def test_cartesian_reference_outside_the_workspace_is_one_line(cli, tmp_path):
     res = cli("run", cfg, "--out", tmp_path / "runs")
     _one_line_error(res, "c.yaml", "trajectory")
     assert not (tmp_path / "runs").exists()
+
+
+def test_progress_lines_are_never_wrapped(cli, tmp_path):
+    """A long trial line on stderr (a pipe, 80 columns) stays one line."""
+    deep = tmp_path / ("d" * 60) / ("e" * 60)
+    deep.mkdir(parents=True)
+    cfg = write_experiment(deep / "e.yaml", [TRIALS[2]], DEFAULTS, name="wrap")
+    res = cli("run", cfg, "--out", tmp_path / "runs", "--engine", "reference")
+    assert res.exit_code == 0, res.stderr
+    assert any(line.startswith("[1/1] wrap/") and line.endswith("Ts=0.001 s")
+               for line in res.stderr.splitlines()), res.stderr  # fmt: skip

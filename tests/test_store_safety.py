@@ -578,3 +578,21 @@ def test_simulated_kill_at_every_write_then_resume_equals_a_clean_run(tmp_path, 
         assert_consistent(out / "safe", exp)
         step += 1
     assert step > 3
+
+
+def test_report_reads_a_sweep_only_when_no_writer_holds_it(tmp_path, cli):
+    """The report's sweep section reads table and manifest under the shared lock."""
+    from scararepro.report.sweep_section import find_sweeps
+
+    out = tmp_path / "runs"
+    r = cli("sweep", _write_sweep(tmp_path), "--out", out, "--workers", "1",
+            "--engine", "reference", "--no-progress", "-q")  # fmt: skip
+    assert r.exit_code == 0, r.stderr
+    assert [d.name for d, _, _ in find_sweeps(out)] == ["tiny-sweep"]
+    p = _holder(out / "tiny-sweep")
+    try:
+        with pytest.raises(ResultsBusy, match="tiny-sweep: being written"):
+            find_sweeps(out)
+    finally:
+        _kill(p)
+    assert len(find_sweeps(out)) == 1

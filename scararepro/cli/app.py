@@ -364,7 +364,8 @@ def export(
     ),
     every: Annotated[int, typer.Option(min=1, help="Keep every N-th sample (decimate).")] = 1,
 ) -> None:
-    """Write stored trials in the log format (rad, s; see docs/logs.md), one file per trial."""
+    """Write stored trials in the log format (rad, s; docs/logs.md, which scararepro init
+    writes), one file per trial."""
     from scararepro.results.export import export_run
     from scararepro.results.storage import ResultsError
 

@@ -106,7 +106,7 @@ def run_with_console(
     ``logs``: logged trials already read and validated, by name (see
     :func:`scararepro.results.runner.run_experiment`).
     """
-    console = Console(stderr=True)
+    console = Console(stderr=True, soft_wrap=True)  # a message is one line, never wrapped
     n = len(exp.trials) if only is None else len(only)
     t0 = time.perf_counter()
 
@@ -222,7 +222,7 @@ def run_with_progress(
         TimeRemainingColumn,
     )
 
-    err = Console(stderr=True)
+    err = Console(stderr=True, soft_wrap=True)
     if replicates_are_identical(sw):
         err.print(
             f"warning: {sw.name}: the {sw.spec.replicates} replicates differ only in seeds "
