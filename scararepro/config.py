@@ -33,6 +33,8 @@ from pydantic import (
     model_validator,
 )
 
+from scararepro.digest import file_sha256
+
 #: Largest number of controller samples one trial may hold (T/Ts). At ~40 float64
 #: columns per sample this is ~1.3 GB of series, the most we accept in memory.
 MAX_SAMPLES = 4_000_000
@@ -482,12 +484,8 @@ class LogTrialConfig(_Model):
 
 @functools.lru_cache(maxsize=64)
 def _file_sha256(path: str, size: int, mtime_ns: int) -> str:
-    """SHA-256 of a file, hashed once per (path, size, modification time) in a process."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
+    """:func:`scararepro.digest.file_sha256`, once per (path, size, modification time)."""
+    return file_sha256(path)
 
 
 AnyTrialConfig = TrialConfig | LogTrialConfig

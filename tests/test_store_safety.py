@@ -24,6 +24,7 @@ from conftest import REPO, write_experiment
 
 from scararepro.config import load_experiment
 from scararepro.core import metrics as metrics_mod
+from scararepro.digest import file_sha256
 from scararepro.results import storage
 from scararepro.results.runner import run_experiment, trial_dirname
 from scararepro.results.storage import (
@@ -109,7 +110,7 @@ def test_stored_trial_records_its_series_hash(tmp_path):
     d = tmp_path / "runs/safe"
     for c in exp.trials:
         m = json.loads((d / trial_dirname(c.name) / METRICS).read_text())
-        assert m[storage.SERIES_SHA] == storage.file_sha256(d / trial_dirname(c.name) / SERIES)
+        assert m[storage.SERIES_SHA] == file_sha256(d / trial_dirname(c.name) / SERIES)
     assert_consistent(d, exp)
     assert _leftovers(d) == []
     assert oct((d / "smc").stat().st_mode & 0o777) != oct(0o700)  # not mkdtemp's mode

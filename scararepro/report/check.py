@@ -27,10 +27,11 @@ Examples
 
 from __future__ import annotations
 
-import hashlib
 import json
 import sys
 from pathlib import Path
+
+from scararepro.digest import file_sha256
 
 #: Figure ids, as in the paper (Fig. 1 is a photograph of the arm, Fig. 3 a block diagram).
 FIGURES = ("fig02", "fig04", "fig05", "fig06", "fig07", "fig08",
@@ -65,10 +66,6 @@ def missing_files(report_dir: Path, pdf: bool = True) -> list[str]:
         for rel in expected_files(pdf)
         if not (report_dir / rel).is_file() or (report_dir / rel).stat().st_size == 0
     ]
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def report_files(report_dir: Path) -> list[str]:
@@ -130,7 +127,7 @@ def manifest_bytes(report_dir: Path, generator: str) -> bytes:
     """
     report_dir = Path(report_dir)
     files = {
-        rel: {"sha256": _sha256(report_dir / rel), "bytes": (report_dir / rel).stat().st_size}
+        rel: {"sha256": file_sha256(report_dir / rel), "bytes": (report_dir / rel).stat().st_size}
         for rel in build_files(report_dir)
     }
     doc = {"generator": generator, "files": files}
@@ -154,7 +151,7 @@ def manifest_problems(report_dir: Path) -> list[str]:
         p = report_dir / rel
         if not p.is_file():
             out.append(f"missing: {p} (listed in {MANIFEST})")
-        elif not isinstance(entry, dict) or _sha256(p) != entry.get("sha256"):
+        elif not isinstance(entry, dict) or file_sha256(p) != entry.get("sha256"):
             out.append(f"changed: {p} (SHA-256 differs from {MANIFEST})")
     for rel in report_files(report_dir):
         if rel not in listed:

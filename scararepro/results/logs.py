@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import csv
 import difflib
-import hashlib
 import math
 import re
 from dataclasses import dataclass, field
@@ -34,6 +33,7 @@ import pandas as pd
 from scararepro.config import MAX_SAMPLES, LogTrialConfig
 from scararepro.core import metrics as metrics_mod
 from scararepro.core.controllers import sliding_variable
+from scararepro.digest import file_sha256
 
 #: Columns every log must have: time, joint angles, references, commands.
 REQUIRED = ("t", "q1", "q2", "q1_ref", "q2_ref", "u1", "u2")
@@ -167,14 +167,6 @@ def resample_linear(t: np.ndarray, cols: dict[str, np.ndarray]) -> tuple[np.ndar
 
 
 # --------------------------------------------------------------------------- reading
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def _fmt(path: Path, fmt: str) -> str:
     if fmt != "auto":
         return fmt
@@ -582,7 +574,7 @@ def read_log(
                 )
     dh = np.stack([a["delta_hat1"], a["delta_hat2"]], 1) if "delta_hat1" in a else None
     return LogData(
-        path=path, format=kind, sha256=_sha256(path), t=t, q=q, dq=dq, q_ref=q_ref,
+        path=path, format=kind, sha256=file_sha256(path), t=t, q=q, dq=dq, q_ref=q_ref,
         dq_ref=dq_ref, u=np.stack([a["u1"], a["u2"]], 1), delta_hat=dh, rows_read=n, t0=t0,
         resampled=resampled, derived=derived, warnings=warnings,
     )  # fmt: skip

@@ -23,7 +23,6 @@ import contextlib
 import errno
 import fcntl
 import functools
-import hashlib
 import json
 import math
 import os
@@ -36,6 +35,8 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
+
+from scararepro.digest import file_sha256
 
 RESULTS_SCHEMA = 1
 MANIFEST = "manifest.json"
@@ -163,15 +164,6 @@ def experiments(runs_dir: Path) -> list[Path]:
 
 
 # --------------------------------------------------------------------------- trials
-def file_sha256(path: Path) -> str:
-    """Hex SHA-256 of a file's bytes."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def _fsync_dir(path: Path) -> None:
     fd = os.open(path, os.O_RDONLY)
     try:
