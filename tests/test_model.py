@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from conftest import make_trial
@@ -189,3 +191,34 @@ def test_rk4_conserves_energy_of_the_unforced_frictionless_arm():
     for h, drift in drifts.items():
         bound = t_end * omega**5 * h**4 / 120
         assert drift < bound, f"h={h}: relative energy drift {drift:.3g} > bound {bound:.3g}"
+
+
+def test_friction_force_by_hand_sign_and_value():
+    """eq. (4): f = V dq + Fc sign(dq), V = diag(31.8192, 12.5783), Fc = (1.0256, 1.7842).
+
+    The same ``friction()`` is used by plant and model, so a flipped sign would cancel in
+    the exact-model tests; here the force is computed by hand and must oppose the motion.
+    """
+    p = nominal_params()
+    dq = np.array([0.3, -0.2])
+    expected = np.array([31.8192 * 0.3 + 1.0256, 12.5783 * -0.2 - 1.7842])  # (10.57136, -4.29986)
+    np.testing.assert_allclose(model.friction(dq, p), expected, rtol=1e-15)
+    assert np.all(np.sign(model.friction(dq, p)) == np.sign(dq))  # opposes motion in M ddq
+    # at rest: no force; the smoothed form fc tanh(dq / w) at dq = w gives fc tanh(1)
+    np.testing.assert_array_equal(model.friction(np.zeros(2), p), np.zeros(2))
+    ps = replace(frictionless(p), fc1=2.0, fc2=3.0, coulomb_width=0.01)
+    np.testing.assert_allclose(
+        model.friction(np.array([0.01, -0.02]), ps), [2.0 * np.tanh(1.0), -3.0 * np.tanh(2.0)]
+    )
+    # at q2 = 0 the Coriolis terms vanish (sin 0 = 0): N = f, and an arm moving with
+    # dq and u = 0 decelerates: ddq = -M^-1 f, whose power dq . M ddq = -dq . f < 0
+    q = np.array([0.4, 0.0])
+    np.testing.assert_allclose(model.bias(q, dq, p), expected, rtol=1e-15)
+    ddq = forward_dynamics(q, dq, np.zeros(2), p)
+    assert float(dq @ mass_matrix(q, p) @ ddq) == pytest.approx(-float(dq @ expected), rel=1e-12)
+    # the plant built from a config scales Coulomb by coulomb_scale with the same sign
+    cfg = make_trial(plant={"friction": {"coulomb_scale": 2.0, "coulomb_width": 0.0}})
+    pp = plant_params(cfg, 0.0)
+    np.testing.assert_allclose(
+        model.friction(dq, pp), [31.8192 * 0.3 + 2 * 1.0256, 12.5783 * -0.2 - 2 * 1.7842]
+    )
