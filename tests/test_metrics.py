@@ -107,3 +107,37 @@ def test_moving_average_reproduces_linear_signals_at_every_sample():
     x = np.stack([np.linspace(-3, 5, 101), np.full(101, 2.0)], axis=1)
     for window in (1, 2, 7, 20, 300):
         np.testing.assert_allclose(metrics.moving_average(x, window), x, atol=1e-12)
+
+
+def test_metrics_of_a_series_that_starts_later_are_shift_invariant():
+    """A logged trial starting at t0 != 0: RMS, total variation per second, mean error norm,
+    duration, IAE and the maxima depend only on t - t0; ITAE gains exactly t0 * IAE."""
+    t, e = _signal(100)
+    u = np.stack([4.0 * np.sin(W * t), np.cos(W * t)], axis=1)
+    base = metrics.compute(t, e, u, units="rad")
+    t0 = 7.25
+    late = metrics.compute(t + t0, e, u, units="rad")
+    keys = ("duration", "IAE", "IAE_1", "rms_e1", "rms_e2", "tv_u1_per_s", "tv_u2_per_s")
+    for k in (*keys, "e_norm_mean", "e_norm_max", "max_abs_e1", "u_sq_integral"):
+        # the same sums over shifted abscissae: differences of t + t0 round at eps * t0
+        assert late[k] == pytest.approx(base[k], rel=1e-9), k
+    # int t |e| over [t0, t0 + T] = int (s + t0) |e| ds = ITAE + t0 IAE (by definition)
+    assert late["ITAE"] == pytest.approx(base["ITAE"] + t0 * base["IAE"], rel=1e-9)
+    # and the closed forms: rms of A sin over whole half-periods is A / sqrt(2)
+    assert late["rms_e1"] == pytest.approx(A / np.sqrt(2), rel=1e-9)
+    assert late["tv_u1_per_s"] == pytest.approx(2 * 4.0 * N_HALF / T, rel=1e-9)
+    assert late["duration"] == pytest.approx(T, rel=1e-12)
+
+
+def test_mean_error_norm_on_uneven_sampling_is_the_time_average():
+    """||e|| = 1 for t < 1 and 3 after, sampled densely early and sparsely late: the mean
+    is the time average (1 * 1 + 3 * 1) / 2 = 2 up to the trapezoid across the jump."""
+    t = np.concatenate([np.linspace(0.0, 1.0, 1001), [1.0 + 1e-6], np.linspace(1.1, 2.0, 10)])
+    en = np.where(t <= 1.0, 1.0, 3.0)
+    e = np.stack([en, np.zeros_like(en)], axis=1)
+    out = metrics.compute(t, e, np.zeros_like(e), units="rad")
+    # the jump is linearly interpolated over 1e-6 s: error 1e-6 * (3 - 1) / 2 / 2 s = 5e-7
+    assert out["e_norm_mean"] == pytest.approx(2.0, abs=1e-6)
+    # IAE over the same samples: 1 + 3 * (2 - 1) = 4 minus the same sliver
+    assert out["IAE"] == pytest.approx(4.0, abs=2e-6)
+    assert out["rms_e1"] == pytest.approx(np.sqrt((1 + 9) / 2), abs=1e-5)
