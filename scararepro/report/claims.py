@@ -411,3 +411,421 @@ def ratio_differences(
             if abs(o - p) > tol * abs(p):
                 out.append(Difference(table, row, metric, o, p))
     return out
+
+
+# ----------------------------------------------------------------------------- issue 16
+# The rules below read their thresholds from the packaged claims file
+# (scararepro/data/claims.yaml, :func:`scararepro.report.reference.load_claims`), where they
+# were written, with their reasons, before any result was looked at.
+#: The saturation proposed by the paper, compared against the others.
+PROPOSED_SATURATION = "sin_atan"
+#: Trials of Experiment 1 judged by the convergence and robustness claims.
+ADAPTIVE_TRIAL, BASELINE_TRIAL = "grnn_smc", "nonadaptive_smc"
+
+
+def threshold_values(entry: Mapping[str, Any]) -> dict[str, float]:
+    """``{name: value}`` of a claims-file entry's thresholds.
+
+    >>> threshold_values({"thresholds": {"alpha": {"value": 0.05, "reason": "r"}}})
+    {'alpha': 0.05}
+    """
+    return {k: float(v["value"]) for k, v in (entry.get("thresholds") or {}).items()}
+
+
+def _conditions(df: Any, swept: Sequence[str], factor_keys: Sequence[str]) -> list[str]:
+    """Swept keys (other than the factor's own) that vary: pairs are matched on them."""
+    return [
+        k for k in swept
+        if k not in factor_keys and k in df.columns and df[k].astype(str).nunique() > 1
+    ]  # fmt: skip
+
+
+def _pair(comps: Sequence[Any], x: str, y: str) -> tuple[Any, float, float, float] | None:
+    """The comparison of levels ``x``, ``y``: ``(comparison, mean_x, mean_y, p_t_holm)``."""
+    for c in comps:
+        if (c.a, c.b) == (x, y):
+            return c, c.test.mean_x, c.test.mean_y, c.p_t_holm
+        if (c.a, c.b) == (y, x):
+            return c, c.test.mean_y, c.test.mean_x, c.p_t_holm
+    return None
+
+
+def _saturation_pairs(df: Any, swept: Sequence[str], metric: str) -> list[Any]:
+    from scararepro.core.stats import pairwise
+
+    ok = df[df["status"] == "ok"]
+    conds = _conditions(df, swept, ("saturation", "saturation.kind"))
+    return pairwise(ok, "saturation", metric, ["seed", *conds])
+
+
+def _need_saturations(df: Any) -> list[str]:
+    if df is None or "saturation" not in df:
+        return ["sat", "tanh", PROPOSED_SATURATION]
+    have = set(df.loc[df["status"] == "ok", "saturation"].astype(str))
+    return [k for k in ("sat", "tanh", PROPOSED_SATURATION) if k not in have]
+
+
+def verdict_chattering_hf(
+    df: Any, swept: Sequence[str], entry: Mapping[str, Any], sweep_name: str = ""
+) -> Verdict:
+    """Claim ``chattering-high-frequency``: sin(atan) has less total variation of u per second.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame or None
+        The saturation study's table (one row per trial, columns ``saturation``, ``seed``,
+        ``status``, ``tv_u1_per_s``, ``tv_u2_per_s`` and the swept keys); None when absent.
+    swept : sequence of str
+        The study's swept keys (pairs are matched on those that vary).
+    entry : mapping
+        The claim's entry of the packaged claims file (text, rule, thresholds).
+    sweep_name : str
+        Shown in the numbers.
+
+    Returns
+    -------
+    Verdict
+        Four checks: joint 1 and 2, against sat and tanh.
+    """
+    cid, text, rule = str(entry["id"]), str(entry["text"]), str(entry["rule"])
+    alpha = threshold_values(entry)["alpha"]
+    rule = f"{rule} [alpha = {alpha:g}]"
+    absent = _need_saturations(df)
+    if absent or not all(f"tv_u{i}_per_s" in df for i in (1, 2)):
+        return Verdict(cid, text, NOT_ASSESSED, rule,
+                       note="saturation study absent or lacks saturation(s) "
+                            f"{', '.join(absent) or '-'} / tv_u*_per_s")  # fmt: skip
+    checks, numbers = [], [("study", sweep_name or "?")]
+    p = PROPOSED_SATURATION
+    for i in (1, 2):
+        comps = _saturation_pairs(df, swept, f"tv_u{i}_per_s")
+        for other in ("sat", "tanh"):
+            got = _pair(comps, p, other)
+            if got is None:
+                checks.append(Check(f"u{i}: no complete pairs {p} / {other}", False))
+                continue
+            c, m_p, m_o, ph = got
+            lower = m_p < m_o and ph < alpha
+            checks.append(Check(
+                f"u{i}: TV/s of {p} {_fmt(m_p)} {'<' if m_p < m_o else '>='} {other} "
+                f"{_fmt(m_o)}, Holm p = {ph:.3g} {'<' if ph < alpha else '>='} {alpha:g} "
+                f"({c.test.n} pairs)", lower))  # fmt: skip
+            numbers.append((f"u{i} mean TV/s {p} vs {other}", f"{_fmt(m_p)} vs {_fmt(m_o)}"))
+    return Verdict(cid, text, combine(checks), rule, tuple(checks), tuple(numbers))
+
+
+def verdict_alternative(
+    df: Any, swept: Sequence[str], entry: Mapping[str, Any], sweep_name: str = ""
+) -> Verdict:
+    """Claim ``alternative-saturation``: sin(atan)'s IAE equivalent (TOST) to tanh's and sat's.
+
+    Parameters are those of :func:`verdict_chattering_hf`; the margin and alpha are
+    :data:`scararepro.core.stats.EQUIVALENCE_MARGIN` and ``EQUIVALENCE_ALPHA``, the rule of
+    "similar accuracy" that the sweep section applies.
+    """
+    from scararepro.core.stats import EQUIVALENCE_ALPHA, EQUIVALENCE_MARGIN
+
+    cid, text = str(entry["id"]), str(entry["text"])
+    rule = (f"{entry['rule']} [margin = \u00b1{EQUIVALENCE_MARGIN:.0%}, "
+            f"alpha = {EQUIVALENCE_ALPHA:g}]")  # fmt: skip
+    absent = _need_saturations(df)
+    if absent:
+        return Verdict(cid, text, NOT_ASSESSED, rule,
+                       note=f"saturation study absent or lacks {', '.join(absent)}")  # fmt: skip
+    comps = _saturation_pairs(df, swept, "IAE")
+    checks, numbers = [], [("study", sweep_name or "?")]
+    p = PROPOSED_SATURATION
+    for other in ("tanh", "sat"):
+        got = _pair(comps, other, p)
+        if got is None:
+            checks.append(Check(f"no complete pairs {p} / {other}", False))
+            continue
+        c, _, _, _ = got
+        t = c.test
+        # the relative difference is y/x - 1 with x the first level in sorted order
+        x, y = c.a, c.b
+        eq = bool(t.equivalent)
+        checks.append(Check(
+            f"{y} vs {x}: IAE relative difference {t.rel_mean:+.2%} "
+            f"[95 % CI {t.rel_low:+.2%}, {t.rel_high:+.2%}], TOST p = {t.p_tost:.3g} "
+            f"{'<' if eq else '>='} {EQUIVALENCE_ALPHA:g}: "
+            f"{'equivalent' if eq else 'not shown equivalent'} within "
+            f"\u00b1{EQUIVALENCE_MARGIN:.0%} ({t.n} pairs)", eq))  # fmt: skip
+        numbers += [(f"mean IAE {x} / {y}", f"{_fmt(t.mean_x)} / {_fmt(t.mean_y)}"),
+                    (f"TOST p {y} vs {x}", f"{t.p_tost:.3g}")]  # fmt: skip
+    return Verdict(cid, text, combine(checks), rule, tuple(checks), tuple(numbers))
+
+
+def error_norm_series(series: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, ||e||)`` of a stored series (columns ``t, e1, e2``, units as stored)."""
+    t = series["t"].to_numpy(float)
+    e = np.hypot(series["e1"].to_numpy(float), series["e2"].to_numpy(float))
+    return t, e
+
+
+def payload_recovery(
+    series: Any, t_change: float, window: float, tolerance: float
+) -> tuple[float, float, float]:
+    """``(level, relative peak, recovery time)`` of ``||e||`` at a payload step.
+
+    ``level`` is ``max ||e||`` over ``[t_change - window, t_change)``, the peak ``max ||e||``
+    over ``[t_change, t_change + window]`` divided by ``level``, and the recovery time the
+    last time after ``t_change`` with ``||e|| > (1 + tolerance) level``, minus ``t_change``
+    (0 when never; ``inf`` when still above at the last sample).
+
+    >>> import pandas as pd
+    >>> t = np.arange(0.0, 30.0, 0.5)
+    >>> e = np.where((t >= 20) & (t < 23), 3.0, 1.0)
+    >>> payload_recovery(pd.DataFrame({"t": t, "e1": e, "e2": 0 * t}), 20.0, 10.0, 0.2)
+    (1.0, 3.0, 2.5)
+    """
+    t, e = error_norm_series(series)
+    before = e[(t >= t_change - window) & (t < t_change)]
+    after_w = e[(t >= t_change) & (t <= t_change + window)]
+    if before.size == 0 or after_w.size == 0:
+        return math.nan, math.nan, math.nan
+    level = float(before.max())
+    peak = float(after_w.max()) / level if level > 0 else math.inf
+    above = (t >= t_change) & (e > (1.0 + tolerance) * level)
+    if not above.any():
+        return level, peak, 0.0
+    last = int(np.flatnonzero(above)[-1])
+    if last == len(t) - 1:
+        return level, peak, math.inf
+    return level, peak, float(t[last] - t_change)
+
+
+def verdict_robustness(
+    trials: Mapping[str, Any], t_change: float | None, entry: Mapping[str, Any]
+) -> Verdict:
+    """Claim ``robustness-payload``: GRNN-SMC recovers from the payload step, SMC less so.
+
+    Parameters
+    ----------
+    trials : mapping
+        Trial name -> stored series (``t, e1, e2``) of Experiment 1; needs ``grnn_smc`` and
+        ``nonadaptive_smc``.
+    t_change : float or None
+        Time of the payload step [s] (``plant.payload.change.time``); None when no step.
+    entry : mapping
+        The claim's entry of the packaged claims file.
+    """
+    cid, text = str(entry["id"]), str(entry["text"])
+    th = threshold_values(entry)
+    w, tol, tmax = th["window"], th["tolerance"], th["max_recovery"]
+    rule = f"{entry['rule']} [window = {w:g} s, tolerance = {tol:g}, max_recovery = {tmax:g} s]"
+    absent = [k for k in (ADAPTIVE_TRIAL, BASELINE_TRIAL) if trials.get(k) is None]
+    if absent or t_change is None:
+        why = f"trials not in our results: {', '.join(absent)}" if absent else "no payload step"
+        return Verdict(cid, text, NOT_ASSESSED, rule, note=why)
+    res = {
+        k: payload_recovery(trials[k], t_change, w, tol) for k in (ADAPTIVE_TRIAL, BASELINE_TRIAL)
+    }
+    (_, pg, rg), (_, pn, rn) = res[ADAPTIVE_TRIAL], res[BASELINE_TRIAL]
+    if any(math.isnan(x) for x in (pg, rg, pn, rn)):
+        return Verdict(
+            cid, text, NOT_ASSESSED, rule, note="the series do not cover the step's windows"
+        )
+    checks = (
+        Check(f"{ADAPTIVE_TRIAL} recovers in {_fmt(rg)} s {'<=' if rg <= tmax else '>'} "
+              f"{tmax:g} s", rg <= tmax),
+        Check(f"{ADAPTIVE_TRIAL} recovers no later than {BASELINE_TRIAL} "
+              f"({_fmt(rg)} s vs {_fmt(rn)} s)", rg <= rn),
+        Check(f"{ADAPTIVE_TRIAL}'s relative peak {_fmt(pg)} {'<=' if pg <= pn else '>'} "
+              f"{BASELINE_TRIAL}'s {_fmt(pn)}", pg <= pn),
+    )  # fmt: skip
+    numbers: list[tuple[str, str]] = [("payload step at [s]", _fmt(t_change))]
+    for k, (lev, pk, rec) in res.items():
+        numbers += [(f"{k}: max ||e|| before the step", _fmt(lev)),
+                    (f"{k}: peak / level after the step", _fmt(pk)),
+                    (f"{k}: recovery time [s]", _fmt(rec))]  # fmt: skip
+    return Verdict(cid, text, combine(checks), rule, checks, tuple(numbers))
+
+
+def lyapunov_trace(series: Any, b2: float, b3: float, b4: float) -> np.ndarray:
+    """The candidate ``L`` of eq. (24) along a stored series, with ideal weights taken as 0.
+
+    ``L = sum_i (sqrt(1 + (b2 r_i)^2) / b2 + e_i^2 / 2) + ||W_a||^2 / (2 b3) + ||W_B||^2 /
+    (2 b4)``, with ``e, r`` in the stored units (rad) and ``||W||`` the Frobenius norms
+    ``w_norm_a, w_norm_b`` (NaN, i.e. no observer, counts as 0). The weight errors of
+    eq. (24) are ``W - W*``; the series cannot give ``W*``, so ``W* = 0`` is used: exact for
+    an exact model (``delta = 0``), an approximation otherwise (docs/model.md).
+
+    >>> import pandas as pd
+    >>> s = pd.DataFrame({"e1": [0.0], "e2": [2.0], "r1": [0.0], "r2": [0.0],
+    ...                   "w_norm_a": [2.0], "w_norm_b": [float("nan")]})
+    >>> lyapunov_trace(s, b2=1.0, b3=2.0, b4=1.0).tolist()
+    [5.0]
+    """
+    out = np.zeros(len(series))
+    for i in (1, 2):
+        r = series[f"r{i}"].to_numpy(float)
+        e = series[f"e{i}"].to_numpy(float)
+        out += np.sqrt(1.0 + (b2 * r) ** 2) / b2 + 0.5 * e * e
+    for col, b in (("w_norm_a", b3), ("w_norm_b", b4)):
+        if col in series:
+            w = np.nan_to_num(series[col].to_numpy(float), nan=0.0)
+            out += w * w / (2.0 * b)
+    return out
+
+
+def period_means(t: np.ndarray, y: np.ndarray, period: float) -> tuple[float, float]:
+    """Mean of ``y`` over the first and over the last full ``period`` of ``t``.
+
+    >>> period_means(np.arange(0.0, 20.0, 1.0), np.arange(20.0), 10.0)
+    (4.5, 14.5)
+    """
+    first = y[t < t[0] + period]
+    last = y[t > t[-1] - period]
+    return float(first.mean()), float(last.mean())
+
+
+def running_rise(v: np.ndarray) -> float:
+    """Largest rise of ``v`` above its running minimum, relative to ``v[0]``.
+
+    >>> running_rise(np.array([4.0, 3.0, 3.5, 1.0]))
+    0.125
+    """
+    if v.size == 0 or v[0] == 0:
+        return math.nan
+    return float(np.max(v - np.minimum.accumulate(v)) / abs(v[0]))
+
+
+def verdict_convergence(
+    trials: Mapping[str, Any],
+    gains: Mapping[str, float],
+    entry: Mapping[str, Any],
+    exact: Any = None,
+    exact_gains: Mapping[str, float] | None = None,
+) -> Verdict:
+    """Claim ``asymptotic-convergence``: error decays, and eq. (24)'s L decreases.
+
+    Parameters
+    ----------
+    trials : mapping
+        Trial name -> stored series of Experiment 1 (paper scenario).
+    gains : mapping
+        ``b2, b3, b4`` of Experiment 1 (its resolved config).
+    entry : mapping
+        The claim's entry of the packaged claims file.
+    exact : pandas.DataFrame, optional
+        The series of the exact-model GRNN-SMC trial (study ``study-exact-model``); check
+        (c) fails as "not run" when absent, so the verdict is at best partly reproduced.
+    exact_gains : mapping, optional
+        ``b2, b3, b4`` of the exact-model trial (default ``gains``).
+    """
+    cid, text = str(entry["id"]), str(entry["text"])
+    th = threshold_values(entry)
+    period, ratio_max, rise_tol = th["period"], th["decay_ratio"], th["exact_rise_tol"]
+    rule = (f"{entry['rule']} [period = {period:g} s, decay_ratio = {ratio_max:g}, "
+            f"exact_rise_tol = {rise_tol:g}]")  # fmt: skip
+    have = {k: s for k, s in trials.items() if s is not None}
+    if not have:
+        return Verdict(cid, text, NOT_ASSESSED, rule, note="Experiment 1 not in our results")
+    checks: list[Check] = []
+    numbers: list[tuple[str, str]] = []
+    b2, b3, b4 = (float(gains[k]) for k in ("b2", "b3", "b4"))
+    for k in sorted(have):
+        t, e = error_norm_series(have[k])
+        f, last = period_means(t, e, period)
+        ratio = last / f if f > 0 else math.inf
+        checks.append(Check(f"{k}: mean ||e|| last period / first = {_fmt(ratio)} "
+                            f"{'<=' if ratio <= ratio_max else '>'} {ratio_max:g}",
+                            ratio <= ratio_max))  # fmt: skip
+        numbers.append((f"{k}: mean ||e|| first / last period", f"{_fmt(f)} / {_fmt(last)}"))
+    for k in (ADAPTIVE_TRIAL, BASELINE_TRIAL):
+        if k not in have:
+            continue
+        t = have[k]["t"].to_numpy(float)
+        v = lyapunov_trace(have[k], b2, b3, b4)
+        f, last = period_means(t, v, period)
+        checks.append(Check(f"{k}: mean L (eq. 24, W* = 0) last period {_fmt(last)} "
+                            f"{'<' if last < f else '>='} first {_fmt(f)}", last < f))  # fmt: skip
+        numbers.append(
+            (f"{k}: L(0) / max L / L(T)", f"{_fmt(v[0])} / {_fmt(v.max())} / {_fmt(v[-1])}")
+        )
+    if exact is None:
+        checks.append(Check("exact-model trial (study-exact-model) not in our results", False))
+    else:
+        g = exact_gains or gains
+        v = lyapunov_trace(exact, float(g["b2"]), float(g["b3"]), float(g["b4"]))
+        rise = running_rise(v)
+        ok = bool(rise <= rise_tol)
+        checks.append(Check(f"exact model: largest rise of L above its running minimum "
+                            f"{_fmt(rise)} L(0) {'<=' if ok else '>'} {rise_tol:g} L(0)",
+                            ok))  # fmt: skip
+        numbers.append(("exact model: L(0) / L(T)", f"{_fmt(v[0])} / {_fmt(v[-1])}"))
+    return Verdict(cid, text, combine(checks), rule, tuple(checks), tuple(numbers))
+
+
+def structure_label(row: Mapping[str, Any], keys: Sequence[str]) -> str:
+    """``key=value`` text of a trial's observer-structure keys (lists as printed).
+
+    >>> structure_label({"controller.mlp.hidden": 20}, ["controller.mlp.hidden"])
+    'hidden=20'
+    """
+    return ", ".join(f"{k.rsplit('.', 1)[-1]}={_value(row[k])}" for k in keys)
+
+
+def _value(v: Any) -> str:
+    if isinstance(v, np.ndarray):
+        v = v.tolist()
+    if isinstance(v, list | tuple):
+        return "[" + ",".join(_value(x) for x in v) + "]"
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+#: Observer kinds of the observer-structure claim and the prefix of their structure keys.
+STRUCTURE_KEYS = {"grnn": "controller.grnn.", "mlp": "controller.mlp."}
+
+
+def verdict_observer_structure(
+    df: Any, swept: Sequence[str], entry: Mapping[str, Any], sweep_name: str = ""
+) -> Verdict:
+    """Claim ``observer-structure``: some structure of each observer beats another beyond noise.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame or None
+        The study's table: columns ``controller``, ``seed``, ``status``, ``IAE`` and the swept
+        structure keys (``controller.grnn.*``, ``controller.mlp.*``).
+    swept, entry, sweep_name
+        As in :func:`verdict_chattering_hf`.
+    """
+    from scararepro.core.stats import EQUIVALENCE_MARGIN, pairwise
+
+    cid, text = str(entry["id"]), str(entry["text"])
+    alpha = threshold_values(entry)["alpha"]
+    rule = f"{entry['rule']} [margin = {EQUIVALENCE_MARGIN:.0%}, alpha = {alpha:g}]"
+    if df is None or "controller" not in df:
+        return Verdict(cid, text, NOT_ASSESSED, rule, note="observer-structure study absent")
+    checks: list[Check] = []
+    numbers: list[tuple[str, str]] = [("study", sweep_name or "?")]
+    for kind, prefix in STRUCTURE_KEYS.items():
+        keys = [k for k in swept if k.startswith(prefix) and k in df]
+        sub = df[(df["controller"] == kind) & (df["status"] == "ok")].copy()
+        if not keys or sub.empty:
+            checks.append(Check(f"{kind}: no structure swept or no trial ok", False))
+            continue
+        sub["structure"] = [structure_label(r, keys) for r in sub[keys].to_dict("records")]
+        if sub["structure"].nunique() < 2:
+            checks.append(Check(f"{kind}: a single structure", False))
+            continue
+        conds = [k for k in _conditions(sub, swept, keys) if not k.startswith("controller.")]
+        comps = pairwise(sub, "structure", "IAE", ["seed", *conds])
+        means = sub.groupby("structure")["IAE"].mean()
+        best, worst = str(means.idxmin()), str(means.idxmax())
+        got = _pair(comps, worst, best)
+        if got is None:
+            checks.append(Check(f"{kind}: no complete pairs {best} / {worst}", False))
+            continue
+        _, m_w, m_b, ph = got
+        gain = 1.0 - m_b / m_w if m_w > 0 else 0.0
+        passed = gain > EQUIVALENCE_MARGIN and ph < alpha
+        checks.append(Check(
+            f"{kind}: best {best} (mean IAE {_fmt(m_b)}) vs worst {worst} ({_fmt(m_w)}): "
+            f"{gain:.1%} lower {'>' if gain > EQUIVALENCE_MARGIN else '<='} "
+            f"{EQUIVALENCE_MARGIN:.0%}, Holm p = {ph:.3g} {'<' if ph < alpha else '>='} "
+            f"{alpha:g}", passed))  # fmt: skip
+        numbers += [(f"{kind} mean IAE {s}", _fmt(float(m))) for s, m in means.items()]
+    return Verdict(cid, text, combine(checks), rule, tuple(checks), tuple(numbers))

@@ -134,3 +134,45 @@ def reference_row(ref: Mapping[str, Any], table: str, row: str) -> dict[str, flo
     if vals is None:
         return None
     return {"IAE": float(vals["IAE"]), "ITAE": float(vals["ITAE"])}
+
+
+#: The packaged claims beyond the table claims (issue 16), relative to the package.
+CLAIMS = "data/claims.yaml"
+
+
+def load_claims(path: Path | Traversable | None = None) -> list[dict[str, Any]]:
+    """Read the packaged claims file: quoted texts, rules and thresholds written beforehand.
+
+    Parameters
+    ----------
+    path : path, optional
+        The YAML file; ``scararepro/data/claims.yaml`` when None.
+
+    Returns
+    -------
+    list of dict
+        One ``{id, where, text, rule, thresholds}`` per claim, in the file's order;
+        ``thresholds`` maps a name to ``{value, unit, reason}``.
+
+    Raises
+    ------
+    ReferenceValuesError
+        The file is missing, not YAML, or an entry lacks ``id``, ``text`` or ``rule``.
+    """
+    path = resources.files("scararepro").joinpath(CLAIMS) if path is None else path
+    path = Path(path) if isinstance(path, str) else path
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ReferenceValuesError(f"{path}: cannot read the claims ({first})") from None
+    items = data.get("claims") if isinstance(data, dict) else None
+    if not isinstance(items, list):
+        raise ReferenceValuesError(f"{path}: expected a top-level list 'claims'")
+    for i, c in enumerate(items):
+        if not (
+            isinstance(c, dict) and all(isinstance(c.get(k), str) for k in ("id", "text", "rule"))
+        ):
+            raise ReferenceValuesError(f"{path}: claims[{i}]: expected id, text and rule")
+        c.setdefault("thresholds", {})
+    return items
