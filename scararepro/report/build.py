@@ -664,6 +664,88 @@ def _differences(paper: dict[str, ExperimentData], ref) -> list[str]:
     return out
 
 
+#: Sweeps the claims of ``data/claims.yaml`` read (by manifest ``experiment`` name).
+CLAIM_SWEEPS = {
+    "saturations": "study-saturations",
+    "structure": "study-observer-structure",
+    "exact": "study-exact-model",
+}
+
+
+def _config_value(cfg: Mapping[str, Any] | None, dotted: str) -> Any:
+    node: Any = cfg or {}
+    for part in dotted.split("."):
+        node = node.get(part) if isinstance(node, Mapping) else None
+    return node
+
+
+def _gains(cfg: Mapping[str, Any] | None) -> dict[str, float]:
+    g = _config_value(cfg, "controller.gains") or {}
+    return {k: float(g.get(k, d)) for k, d in (("b2", 5.0), ("b3", 50.0), ("b4", 0.5))}
+
+
+def more_verdicts(runs_dir: Path, e1: ExperimentData | None) -> list[claims.Verdict]:
+    """Verdicts on the claims of the packaged ``data/claims.yaml``, in the file's order.
+
+    Parameters
+    ----------
+    runs_dir : Path
+        The results folder (its sweeps are found by :data:`CLAIM_SWEEPS` names).
+    e1 : ExperimentData or None
+        Experiment 1 with its series.
+
+    Returns
+    -------
+    list of claims.Verdict
+        One per entry; ``not assessed`` where the runs a rule needs are absent.
+    """
+    from scararepro.report.reference import load_claims
+    from scararepro.report.sweep_section import find_sweeps
+
+    sweeps = {str(m.get("experiment", d.name)): (d, m, df) for d, m, df in find_sweeps(runs_dir)}
+
+    def table(key: str) -> tuple[Any, list[str], str]:
+        name = CLAIM_SWEEPS[key]
+        if name not in sweeps:
+            return None, [], name
+        _, man, df = sweeps[name]
+        return df, list(man.get("sweep", {}).get("swept_keys", [])), name
+
+    series = {t.name: t.series for t in e1.trials} if e1 else {}
+    cfg1 = (
+        e1.trial(claims.ADAPTIVE_TRIAL).config if e1 and e1.trial(claims.ADAPTIVE_TRIAL) else None
+    )
+    exact, exact_cfg = None, None
+    if CLAIM_SWEEPS["exact"] in sweeps:
+        d = sweeps[CLAIM_SWEEPS["exact"]][0]
+        ex = load_experiment_results(d, with_series=True)
+        t = next((x for x in ex.trials if x.metrics.get("controller") == "grnn"), None)
+        if t is not None:
+            exact, exact_cfg = t.series, t.config
+    out = []
+    for entry in load_claims():
+        cid = entry["id"]
+        if cid == "asymptotic-convergence":
+            out.append(claims.verdict_convergence(series, _gains(cfg1), entry, exact,
+                                                  _gains(exact_cfg)))  # fmt: skip
+        elif cid == "robustness-payload":
+            tc = _config_value(cfg1, "plant.payload.change.time")
+            out.append(claims.verdict_robustness(series, None if tc is None else float(tc), entry))
+        elif cid == "observer-structure":
+            df, sw, name = table("structure")
+            out.append(claims.verdict_observer_structure(df, sw, entry, name))
+        elif cid == "chattering-high-frequency":
+            df, sw, name = table("saturations")
+            out.append(claims.verdict_chattering_hf(df, sw, entry, name))
+        elif cid == "alternative-saturation":
+            df, sw, name = table("saturations")
+            out.append(claims.verdict_alternative(df, sw, entry, name))
+        else:
+            out.append(claims.Verdict(cid, entry["text"], claims.NOT_ASSESSED,
+                                      "no rule defined for this claim"))  # fmt: skip
+    return out
+
+
 def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
     """Build the report of ``runs_dir`` under ``out_dir``; return the path of ``index.html``.
 
@@ -704,6 +786,7 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
     e2 = paper.get("exp2-saturations")
     grnn = [(f"{e.name}/{t.name}", t.metrics) for e in (e1, e2) if e is not None for t in e.trials]
     verdicts = claims.evaluate_claims(ref, e1.metrics if e1 else {}, e2.metrics if e2 else {}, grnn)
+    verdicts += more_verdicts(runs_dir, e1)
     ours_by_table = {s.table: paper[s.name].metrics for s in PAPER_EXPERIMENTS if s.name in paper}
     cond47 = [
         (f"{e.name}", row)
