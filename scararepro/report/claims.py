@@ -639,7 +639,13 @@ def verdict_robustness(
         numbers += [(f"{k}: max ||e|| before the step", _fmt(lev)),
                     (f"{k}: peak / level after the step", _fmt(pk)),
                     (f"{k}: recovery time [s]", _fmt(rec))]  # fmt: skip
-    return Verdict(cid, text, combine(checks), rule, checks, tuple(numbers))
+    note = ""
+    if rg == 0.0 and rn == 0.0:
+        note = (
+            "The step did not raise ||e|| above (1 + tolerance) times its level before the step "
+            "for either controller, so checks (a) and (b) hold without a recovery to measure."
+        )
+    return Verdict(cid, text, combine(checks), rule, checks, tuple(numbers), note)
 
 
 def lyapunov_trace(series: Any, b2: float, b3: float, b4: float) -> np.ndarray:
@@ -755,6 +761,10 @@ def verdict_convergence(
                             f"{_fmt(rise)} L(0) {'<=' if ok else '>'} {rise_tol:g} L(0)",
                             ok))  # fmt: skip
         numbers.append(("exact model: L(0) / L(T)", f"{_fmt(v[0])} / {_fmt(v[-1])}"))
+        v_er = lyapunov_trace(exact.drop(columns=["w_norm_a", "w_norm_b"], errors="ignore"),
+                              float(g["b2"]), float(g["b3"]), float(g["b4"]))  # fmt: skip
+        numbers.append(("exact model, (e, r) part of L only: largest rise / L(0) "
+                        "(informative, not decisive)", _fmt(running_rise(v_er))))  # fmt: skip
     return Verdict(cid, text, combine(checks), rule, tuple(checks), tuple(numbers))
 
 
