@@ -1,0 +1,214 @@
+"""Verdicts on the claims of ``scararepro/data/claims.yaml`` (issue 16): synthetic oracles.
+
+Each rule is applied to a synthetic sweep table or series whose outcome is known, and to a
+variant that flips it. Thresholds are read from the packaged claims file, never retyped.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from scararepro.core.stats import EQUIVALENCE_MARGIN
+from scararepro.report import claims
+from scararepro.report.reference import ReferenceValuesError, load_claims
+
+PAPER_TEXT = Path("/work/shared/paper/000_a07c0490e92bc097.txt")
+SWEPT = ["saturation.kind", "plant.payload.mass"]
+
+
+def entry(cid: str) -> dict:
+    return next(c for c in load_claims() if c["id"] == cid)
+
+
+def test_claims_file_has_rules_thresholds_and_the_papers_exact_words():
+    items = load_claims()
+    assert [c["id"] for c in items] == [
+        "asymptotic-convergence", "robustness-payload", "observer-structure",
+        "chattering-high-frequency", "alternative-saturation",
+    ]  # fmt: skip
+    for c in items:
+        assert c["rule"] and all("reason" in t for t in c["thresholds"].values())
+    if PAPER_TEXT.is_file():  # the shared paper is not part of an installed package
+        text = PAPER_TEXT.read_text(encoding="utf-8")
+        for c in items:
+            assert c["text"] in text, c["id"]
+
+
+def test_load_claims_rejects_a_bad_file(tmp_path):
+    p = tmp_path / "c.yaml"
+    p.write_text("claims:\n  - id: x\n", encoding="utf-8")
+    with pytest.raises(ReferenceValuesError, match="claims\\[0\\]"):
+        load_claims(p)
+
+
+def sat_table(tv: dict[str, tuple[float, float]], iae: dict[str, float], n: int = 8):
+    """Rows per saturation x payload x seed; small seeded jitter so the tests have variance."""
+    rng = np.random.default_rng(0)
+    rows = []
+    for sat in ("sat", "tanh", "sin_atan"):
+        for mass in (0.0, 1.0):
+            for seed in range(n):
+                j = rng.normal(0.0, 0.002)
+                rows.append({
+                    "saturation": sat, "saturation.kind": sat, "plant.payload.mass": mass,
+                    "seed": seed, "status": "ok", "IAE": iae[sat] * (1 + j) + mass,
+                    "tv_u1_per_s": tv[sat][0] * (1 + j), "tv_u2_per_s": tv[sat][1] * (1 + j),
+                })  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+IAE_SIMILAR = {"sat": 10.2, "tanh": 10.1, "sin_atan": 10.0}
+
+
+def test_chattering_hf_rule_and_its_flips():
+    e = entry("chattering-high-frequency")
+    low = {"sat": (12.0, 6.0), "tanh": (11.0, 5.5), "sin_atan": (10.0, 5.0)}
+    v = claims.verdict_chattering_hf(sat_table(low, IAE_SIMILAR), SWEPT, e, "s")
+    assert v.verdict == claims.REPRODUCED and len(v.checks) == 4
+    # sin_atan's u1 above tanh's: one of four checks fails
+    flip = {**low, "sin_atan": (11.5, 5.0)}
+    v = claims.verdict_chattering_hf(sat_table(flip, IAE_SIMILAR), SWEPT, e)
+    assert v.verdict == claims.PARTLY
+    assert [c.passed for c in v.checks] == [True, False, True, True]
+    high = {**low, "sin_atan": (13.0, 7.0)}
+    v = claims.verdict_chattering_hf(sat_table(high, IAE_SIMILAR), SWEPT, e)
+    assert v.verdict == claims.NOT_REPRODUCED
+    # a lower mean that is not beyond noise does not count: identical up to the jitter
+    same = {k: (10.0, 5.0) for k in low}
+    v = claims.verdict_chattering_hf(sat_table(same, IAE_SIMILAR), SWEPT, e)
+    assert v.verdict == claims.NOT_REPRODUCED
+    df = sat_table(low, IAE_SIMILAR)
+    v = claims.verdict_chattering_hf(df[df["saturation"] != "sat"], SWEPT, e)
+    assert v.verdict == claims.NOT_ASSESSED and "sat" in v.note
+    assert claims.verdict_chattering_hf(None, [], e).verdict == claims.NOT_ASSESSED
+
+
+def test_alternative_tost_rule_margin_and_flips():
+    e = entry("alternative-saturation")
+    tv = {k: (1.0, 1.0) for k in IAE_SIMILAR}
+    v = claims.verdict_alternative(sat_table(tv, IAE_SIMILAR), SWEPT, e)
+    assert v.verdict == claims.REPRODUCED
+    assert f"\u00b1{EQUIVALENCE_MARGIN:.0%}" in v.rule
+    # sat 2x the margin away: only the tanh check passes
+    far = {**IAE_SIMILAR, "sat": 10.0 * (1 + 2 * EQUIVALENCE_MARGIN)}
+    v = claims.verdict_alternative(sat_table(tv, far), SWEPT, e)
+    assert v.verdict == claims.PARTLY and [c.passed for c in v.checks] == [True, False]
+    both = {**far, "tanh": far["sat"]}
+    assert claims.verdict_alternative(sat_table(tv, both), SWEPT, e).verdict == (
+        claims.NOT_REPRODUCED
+    )
+    assert claims.verdict_alternative(None, [], e).verdict == claims.NOT_ASSESSED
+
+
+def step_series(bump: float, length: float, t_change: float = 25.0) -> pd.DataFrame:
+    """||e|| = 1 except a bump of height ``bump`` for ``length`` s at the payload step."""
+    t = np.arange(0.0, 50.0, 0.01)
+    e = np.where((t >= t_change) & (t < t_change + length), bump, 1.0)
+    return pd.DataFrame({"t": t, "e1": e, "e2": 0.0 * t})
+
+
+def test_robustness_rule_and_its_flips():
+    e = entry("robustness-payload")
+    th = claims.threshold_values(e)
+    ok = {"grnn_smc": step_series(2.0, 2.0), "nonadaptive_smc": step_series(3.0, 8.0)}
+    v = claims.verdict_robustness(ok, 25.0, e)
+    assert v.verdict == claims.REPRODUCED and not v.note
+    assert ("grnn_smc: recovery time [s]", "1.99") in v.numbers
+    # GRNN-SMC stays above the band longer than max_recovery, and longer than the SMC
+    slow = {**ok, "grnn_smc": step_series(2.0, th["max_recovery"] + 5.0)}
+    v = claims.verdict_robustness(slow, 25.0, e)
+    assert v.verdict == claims.PARTLY and [c.passed for c in v.checks] == [False, False, True]
+    worse = {**slow, "grnn_smc": step_series(4.0, th["max_recovery"] + 5.0)}
+    assert claims.verdict_robustness(worse, 25.0, e).verdict == claims.NOT_REPRODUCED
+    # a bump inside the tolerance band is no excursion: recovery 0, said in the note
+    flat = {k: step_series(1.0 + th["tolerance"] / 2, 5.0) for k in ok}
+    v = claims.verdict_robustness(flat, 25.0, e)
+    assert v.verdict == claims.REPRODUCED and "without a recovery" in v.note
+    assert claims.verdict_robustness(ok, None, e).verdict == claims.NOT_ASSESSED
+    assert claims.verdict_robustness({"grnn_smc": ok["grnn_smc"]}, 25.0, e).verdict == (
+        claims.NOT_ASSESSED
+    )
+
+
+def test_payload_recovery_never_back_is_inf():
+    s = step_series(2.0, 100.0)
+    level, peak, rec = claims.payload_recovery(s, 25.0, 10.0, 0.2)
+    assert (level, peak, rec) == (1.0, 2.0, math.inf)
+
+
+def decay_series(rate: float, w_growth: float = 0.0, T: float = 30.0) -> pd.DataFrame:
+    t = np.arange(0.0, T, 0.01)
+    e = 0.05 * np.exp(-rate * t)
+    return pd.DataFrame({"t": t, "e1": e, "e2": -e, "r1": e, "r2": -e,
+                         "w_norm_a": w_growth * t, "w_norm_b": np.nan * t})  # fmt: skip
+
+
+GAINS = {"b2": 5.0, "b3": 50.0, "b4": 0.5}
+
+
+def test_convergence_rule_and_its_flips():
+    e = entry("asymptotic-convergence")
+    good = {"grnn_smc": decay_series(0.5), "nonadaptive_smc": decay_series(0.3)}
+    exact = decay_series(1.0, T=10.0)
+    v = claims.verdict_convergence(good, GAINS, e, exact)
+    assert v.verdict == claims.REPRODUCED and len(v.checks) == 5
+    # without the exact-model trial, check (c) fails as "not in our results"
+    v = claims.verdict_convergence(good, GAINS, e)
+    assert v.verdict == claims.PARTLY and "not in our results" in v.checks[-1].text
+    # growing weights make L grow (W* = 0): checks (b) for GRNN and (c) fail
+    grow = {**good, "grnn_smc": decay_series(0.5, w_growth=1.0)}
+    v = claims.verdict_convergence(grow, GAINS, e, decay_series(1.0, 1.0, 10.0))
+    assert [c.passed for c in v.checks] == [True, True, False, True, False]
+    flat = {k: decay_series(0.0) for k in good}
+    v = claims.verdict_convergence(flat, GAINS, e, decay_series(0.0, 1.0, 10.0))
+    assert v.verdict == claims.NOT_REPRODUCED
+    assert claims.verdict_convergence({}, GAINS, e).verdict == claims.NOT_ASSESSED
+
+
+def test_lyapunov_trace_is_eq24_with_zero_ideal_weights():
+    s = pd.DataFrame({"e1": [0.1], "e2": [0.0], "r1": [0.2], "r2": [0.0],
+                      "w_norm_a": [3.0], "w_norm_b": [4.0]})  # fmt: skip
+    b2, b3, b4 = 5.0, 50.0, 0.5
+    want = math.sqrt(1 + (b2 * 0.2) ** 2) / b2 + 1 / b2 + 0.5 * 0.01 + 9 / (2 * b3) + 16 / (2 * b4)
+    assert claims.lyapunov_trace(s, b2, b3, b4)[0] == pytest.approx(want, rel=1e-14)
+
+
+def structure_table(grnn_gain: float, mlp_gain: float, n: int = 10) -> pd.DataFrame:
+    rng = np.random.default_rng(1)
+    rows = []
+    for k, (pts, spread, hidden) in enumerate(
+        [([2, 2], 1.0, 5), ([3, 3], 0.5, 20), ([3, 3], 1.0, 40)]
+    ):
+        for seed in range(n):
+            j = rng.normal(0.0, 0.002)
+            for ctl, gain in (("grnn", grnn_gain), ("mlp", mlp_gain)):
+                rows.append({
+                    "controller": ctl, "seed": seed, "status": "ok",
+                    "controller.grnn.points": pts, "controller.grnn.spread": spread,
+                    "controller.mlp.hidden": hidden,
+                    "IAE": 10.0 * (1 - gain * (k == 1)) * (1 + j),
+                })  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+STRUCT_SWEPT = ["controller.grnn.points", "controller.grnn.spread", "controller.mlp.hidden"]
+
+
+def test_observer_structure_rule_and_its_flips():
+    e = entry("observer-structure")
+    big = 2 * EQUIVALENCE_MARGIN
+    v = claims.verdict_observer_structure(structure_table(big, big), STRUCT_SWEPT, e)
+    assert v.verdict == claims.REPRODUCED
+    assert "points=[3,3], spread=0.5" in v.checks[0].text
+    v = claims.verdict_observer_structure(structure_table(big, 0.0), STRUCT_SWEPT, e)
+    assert v.verdict == claims.PARTLY and [c.passed for c in v.checks] == [True, False]
+    # beyond noise but within the margin: not an improvement by this rule
+    small = EQUIVALENCE_MARGIN / 2
+    v = claims.verdict_observer_structure(structure_table(small, small), STRUCT_SWEPT, e)
+    assert v.verdict == claims.NOT_REPRODUCED
+    assert claims.verdict_observer_structure(None, [], e).verdict == claims.NOT_ASSESSED
