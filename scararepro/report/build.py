@@ -712,9 +712,8 @@ def more_verdicts(runs_dir: Path, e1: ExperimentData | None) -> list[claims.Verd
         return df, list(man.get("sweep", {}).get("swept_keys", [])), name
 
     series = {t.name: t.series for t in e1.trials} if e1 else {}
-    cfg1 = (
-        e1.trial(claims.ADAPTIVE_TRIAL).config if e1 and e1.trial(claims.ADAPTIVE_TRIAL) else None
-    )
+    grnn1 = e1.trial(claims.ADAPTIVE_TRIAL) if e1 else None
+    cfg1 = grnn1.config if grnn1 is not None else None
     exact, exact_cfg = None, None
     if CLAIM_SWEEPS["exact"] in sweeps:
         d = sweeps[CLAIM_SWEEPS["exact"]][0]
