@@ -12,7 +12,7 @@ claims:
     rule: >-
       (a) per controller of Experiment 1 (paper scenario), the mean error norm ||e|| over the
       last reference period is at most `decay_ratio` times the one over the first period;
-      (b) the Lyapunov function candidate L of eq. (24) (docs/model.md, "The Lyapunov
+      (b) the Lyapunov function candidate L of eq. (24), with ideal weights phi* = 0 (docs/model.md, "The Lyapunov
       function of the stability proof"), computed from the stored series, decreases on
       average in the paper scenario: its mean over the last reference period is below its
       mean over the first, for GRNN-SMC and the non-adaptive SMC; (c) along the exact-model
