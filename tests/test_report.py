@@ -496,3 +496,17 @@ def test_a_build_leaves_only_its_own_files_and_check_report_verifies_them(
 def test_check_report_accepts_a_fresh_full_build(built):
     assert check_report.manifest_problems(built) == []
     assert check_report.main([str(built)]) == 0
+
+
+def test_summary_lists_every_claim_with_a_verdict(built):
+    """Every claim of the paper data and of claims.yaml is in the summary with a verdict."""
+    from scararepro.report.reference import load_claims, load_reference
+
+    html = (built / "index.html").read_text(encoding="utf-8")
+    summary = html[html.index('id="summary"') : html.index("</table>", html.index('id="summary"'))]
+    ids = [c["id"] for c in load_reference()["claims"]] + [c["id"] for c in load_claims()]
+    assert len(ids) == len(set(ids)) >= 8
+    verdicts = ("not reproduced", "partly reproduced", "reproduced", "not assessed")
+    for cid in ids:
+        row = summary[summary.index(f'href="#claim-{cid}"') :].split("</tr>")[0]
+        assert any(v in row for v in verdicts), (cid, row[:300])
