@@ -471,14 +471,51 @@ def read_log(
         if nrows > MAX_ROWS:
             raise _too_many(path, nrows)
         df = _read_parquet(path, cols)
-    n = len(df)
 
     def where(i: int) -> str:
         return f"row {i + 1}" + (f" (line {line0 + i})" if line0 is not None else "")
 
-    if n == 0:
+    if len(df) == 0:
         raise LogError(f"{path}: no data rows (header only); expected at least {MIN_ROWS} rows")
     a = {c: df[c].to_numpy(dtype=np.float64) for c in cols}
+    return from_columns(
+        path, kind, a, where=where, angle=angle, time=time, resample=resample,
+        unit_check=unit_check, warnings=warnings, sha256=file_sha256(path),
+    )  # fmt: skip
+
+
+def from_columns(
+    path: Path,
+    kind: str,
+    a: dict[str, np.ndarray],
+    *,
+    where,
+    angle: str = "rad",
+    time: str = "s",
+    resample: str = "refuse",
+    unit_check: str = "warn",
+    warnings: list[str] | None = None,
+    sha256: str = "",
+) -> LogData:
+    """Validate and complete log columns read from any source: the one validation path.
+
+    Parameters
+    ----------
+    path : the file (or bag) named in messages.
+    kind : its format, e.g. ``"csv"`` or ``"bag"``.
+    a : column name -> (N,) float64 array; :data:`REQUIRED` and any of :data:`OPTIONAL`.
+    where : ``where(i)`` names sample ``i`` in messages (``"row 3 (line 7)"``).
+    angle, time, resample, unit_check : as for :func:`read_log`.
+    warnings : warnings gathered while reading, extended here.
+    sha256 : digest of the source, stored with the trial.
+
+    Returns
+    -------
+    LogData in rad, rad/s and s, ``t`` shifted to start at 0.
+    """
+    warnings = list(warnings or [])
+    cols = list(a)
+    n = len(a["t"])
     for c in cols:
         bad = np.flatnonzero(~np.isfinite(a[c]))
         if bad.size:
@@ -574,7 +611,7 @@ def read_log(
                 )
     dh = np.stack([a["delta_hat1"], a["delta_hat2"]], 1) if "delta_hat1" in a else None
     return LogData(
-        path=path, format=kind, sha256=file_sha256(path), t=t, q=q, dq=dq, q_ref=q_ref,
+        path=path, format=kind, sha256=sha256, t=t, q=q, dq=dq, q_ref=q_ref,
         dq_ref=dq_ref, u=np.stack([a["u1"], a["u2"]], 1), delta_hat=dh, rows_read=n, t0=t0,
         resampled=resampled, derived=derived, warnings=warnings,
     )  # fmt: skip
