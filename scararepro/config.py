@@ -33,7 +33,7 @@ from pydantic import (
     model_validator,
 )
 
-from scararepro.digest import file_sha256
+from scararepro.digest import file_sha256, path_sha256
 
 #: Largest number of controller samples one trial may hold (T/Ts). At ~40 float64
 #: columns per sample this is ~1.3 GB of series, the most we accept in memory.
@@ -435,6 +435,46 @@ class LogMetadata(_Model):
     notes: str = ""
 
 
+class BagSignal(_Model):
+    """One log column pair from a bag: a ``sensor_msgs/msg/JointState`` topic and its field."""
+
+    topic: str = Field(min_length=1, pattern=r"^/[^\x00-\x1f]*$")
+    field: Literal["position", "velocity", "effort"]
+
+
+class BagMapping(_Model):
+    """How a ROS bag (rosbag2 folder, ``.mcap``/``.db3`` file, ROS 1 ``.bag``) maps to a log.
+
+    Every signal is a :class:`BagSignal` of a ``sensor_msgs/msg/JointState`` topic; joints 1
+    and 2 are the entries named ``joints`` in each message's ``name`` (never by position).
+    ``dq``, ``dq_ref`` and ``delta_hat`` are optional (``null``: derived, or absent). The
+    samples are the ``q`` topic's messages; other topics are aligned onto them by
+    ``resample`` (``refuse``: their stamps must be the same; ``linear``: interpolated, and
+    ``u`` held by ``command_hold``). ``time``: ``header`` stamps or ``receive`` (bag) time.
+    ``window``: ``[start, stop]`` [s] from the first ``q`` message. The defaults are the
+    topics ``scararepro export --format mcap|rosbag2`` writes (docs/logs.md).
+    """
+
+    joints: tuple[str, str] = ("joint1", "joint2")
+    q: BagSignal = BagSignal(topic="/joint_states", field="position")
+    dq: BagSignal | None = BagSignal(topic="/joint_states", field="velocity")
+    u: BagSignal = BagSignal(topic="/joint_commands", field="effort")
+    q_ref: BagSignal = BagSignal(topic="/reference", field="position")
+    dq_ref: BagSignal | None = BagSignal(topic="/reference", field="velocity")
+    delta_hat: BagSignal | None = None
+    time: Literal["header", "receive"] = "header"
+    command_hold: Literal["zoh", "linear"] = "zoh"
+    window: tuple[NonNeg, NonNeg] | None = None
+
+    @model_validator(mode="after")
+    def _check(self) -> BagMapping:
+        if not all(self.joints) or self.joints[0] == self.joints[1]:
+            raise ValueError("bag.joints: expected two different, non-empty joint names")
+        if self.window is not None and not self.window[0] < self.window[1]:
+            raise ValueError("bag.window: expected [start, stop] with start < stop")
+        return self
+
+
 class LogTrialConfig(_Model):
     """A recorded tracking run (``source: log``); see docs/logs.md for the file format.
 
@@ -447,7 +487,9 @@ class LogTrialConfig(_Model):
     name: str = Field(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f]+$")
     source: Literal["log"]
     path: str = Field(min_length=1)
-    format: Literal["auto", "csv", "parquet"] = "auto"
+    format: Literal["auto", "csv", "parquet", "bag"] = "auto"
+    #: How a ROS bag maps to the log's columns (docs/logs.md); left out of the hash unset.
+    bag: BagMapping | None = optional_section(None)
     units: LogUnits = LogUnits()
     #: Irregular sampling: refuse the log, or interpolate linearly onto a uniform grid.
     resample: Literal["refuse", "linear"] = "refuse"
@@ -475,7 +517,10 @@ class LogTrialConfig(_Model):
         d.pop("path")
         try:
             st = os.stat(self.path)
-            d["log_sha256"] = _file_sha256(self.path, st.st_size, st.st_mtime_ns)
+            if os.path.isdir(self.path):  # a rosbag2 folder: its files' digests
+                d["log_sha256"] = path_sha256(self.path)
+            else:
+                d["log_sha256"] = _file_sha256(self.path, st.st_size, st.st_mtime_ns)
         except OSError:
             d["log_sha256"] = "missing"
         blob = json.dumps(d, sort_keys=True).encode()

@@ -130,6 +130,8 @@ class ExecutorKind(StrEnum):
 class ExportFormat(StrEnum):
     csv = "csv"
     parquet = "parquet"
+    mcap = "mcap"
+    rosbag2 = "rosbag2"
 
 
 SetOpt = Annotated[
@@ -385,7 +387,9 @@ def export(
 
 @app.command(epilog="Example: scararepro observe exports/grnn_smc.csv --run runs/exp1-controllers")
 def observe(
-    log: Annotated[Path, typer.Argument(help="Log file (CSV or Parquet).")],
+    log: Annotated[
+        Path, typer.Argument(help="Log file (CSV or Parquet) or ROS bag (.mcap, rosbag2 folder).")
+    ],
     config: Annotated[Path | None, typer.Option("--config", "-c", help="Experiment YAML.")] = None,
     run_dir: Annotated[
         Path | None,

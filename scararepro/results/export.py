@@ -4,7 +4,8 @@ The format is described in ``docs/logs.md`` of a checkout; installed, it is pack
 ``scararepro/data/docs/logs.md`` and ``scararepro init DIR`` writes it to ``DIR/docs/``.
 
 ``scararepro export RUN_DIR`` takes an experiment folder (with ``manifest.json``) or one
-trial folder (with ``metrics.json`` and ``series.parquet``) and writes one file per trial:
+trial folder (with ``metrics.json`` and ``series.parquet``) and writes one file per trial
+(a ``.mcap`` file or a ``.rosbag2`` folder for the bag formats, :mod:`scararepro.results.bags`):
 columns :data:`scararepro.results.logs.LOG_COLUMNS` in rad, rad/s and s. The velocities are
 exported too, so an ingest derives nothing and gives the same metrics. CSV floats are
 written with ``%.17g``, which round-trips every float64 exactly.
@@ -158,8 +159,8 @@ def export_run(run_dir: Path, out: Path, fmt: str = "csv", every: int = 1) -> li
     """
     from scararepro.results.runner import trial_dirname
 
-    if fmt not in ("csv", "parquet"):
-        raise ResultsError(f"--format {fmt!r}: expected csv or parquet")
+    if fmt not in ("csv", "parquet", "mcap", "rosbag2"):
+        raise ResultsError(f"--format {fmt!r}: expected csv, parquet, mcap or rosbag2")
     if every < 1:
         raise ResultsError(f"--every {every}: expected an integer >= 1")
     run_dir = Path(run_dir)
@@ -180,6 +181,15 @@ def export_run(run_dir: Path, out: Path, fmt: str = "csv", every: int = 1) -> li
             f"saturation {m.get('saturation')}, every {every} sample(s)",
         ]
         path = Path(out) / f"{trial_dirname(name)}.{fmt}"
-        write_log(df, path, fmt, header)
+        if fmt in ("mcap", "rosbag2"):
+            from scararepro.results.bags import write_bag
+            from scararepro.results.logs import LogError
+
+            try:
+                write_bag(df, path, fmt, header)
+            except LogError as exc:
+                raise ResultsError(str(exc)) from None
+        else:
+            write_log(df, path, fmt, header)
         done.append(Exported(name, path, len(df), warnings))
     return done

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from scararepro.config import MAX_SAMPLES, LogTrialConfig
+from scararepro.config import MAX_SAMPLES, BagMapping, LogTrialConfig
 from scararepro.core import metrics as metrics_mod
 from scararepro.core.controllers import sliding_variable
 from scararepro.digest import file_sha256
@@ -177,7 +177,8 @@ def _fmt(path: Path, fmt: str) -> str:
         return "parquet"
     raise LogError(
         f"{path}: cannot tell the format from the suffix {suf!r}; "
-        "expected .csv or .parquet (or set format: csv|parquet)"
+        "expected .csv, .parquet, a ROS bag (.mcap, .db3, .bag, a rosbag2 folder) "
+        "(or set format: csv|parquet|bag)"
     )
 
 
@@ -426,6 +427,7 @@ def read_log(
     time: str = "s",
     resample: str = "refuse",
     unit_check: str = "warn",
+    bag: BagMapping | None = None,
 ) -> LogData:
     """Read, validate and complete one log file (see docs/logs.md for every rule).
 
@@ -437,6 +439,8 @@ def read_log(
     time : unit of ``t``, ``"s"`` or ``"ms"``.
     resample : ``"refuse"`` an irregular log, or interpolate it ``"linear"``-ly.
     unit_check : ``"warn"`` or ``"error"`` when ``|angle| > LOG_ANGLE_LIMIT`` with rad.
+    bag : how a ROS bag maps to the columns (``fmt="bag"``, or a bag folder or suffix);
+        None: the layout ``scararepro export --format mcap|rosbag2`` writes.
 
     Returns
     -------
@@ -450,6 +454,10 @@ def read_log(
     path = Path(path)
     if not path.exists():
         raise LogError(f"{path}: log file does not exist")
+    from scararepro.results import bags
+
+    if fmt == "bag" or (fmt == "auto" and bags.is_bag(path)):
+        return bags.read_bag(path, bag, angle=angle, resample=resample, unit_check=unit_check)
     if not path.is_file():
         raise LogError(f"{path}: not a regular file")
     kind = _fmt(path, fmt)
@@ -678,6 +686,7 @@ def read_trial_log(cfg: LogTrialConfig, *, strict: bool = False) -> LogData:
         time=cfg.units.time,
         resample=cfg.resample,
         unit_check="error" if strict else cfg.unit_check,
+        bag=cfg.bag,
     )
     data.metrics = trial_metrics(cfg, data)
     return data
