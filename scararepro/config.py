@@ -474,6 +474,10 @@ class BagMapping(_Model):
             raise ValueError("bag.window: expected [start, stop] with start < stop")
         return self
 
+    def is_off(self) -> bool:
+        """Never off once given (even ``bag: {}``): unset, the section is None."""
+        return False
+
 
 class LogTrialConfig(_Model):
     """A recorded tracking run (``source: log``); see docs/logs.md for the file format.

@@ -221,6 +221,16 @@ def _columns(path, m: BagMapping, used, topics, angle, resample, unit_check) -> 
         if len(top.t) == 0:
             span = f" in bag.window {list(m.window)} s" if m.window is not None else ""
             raise LogError(f"{path}: no messages on topic {name!r}{span}; expected some")
+    for name, top in topics.items():  # np.interp and the stamp comparison need this
+        d = np.diff(np.frombuffer(top.t, dtype=np.int64))
+        bad = np.flatnonzero(d <= 0)
+        if bad.size:
+            k = int(bad[0]) + 1
+            how = "repeats" if d[k - 1] == 0 else "goes back from"
+            raise LogError(
+                f"{path}: message {k + 1} of topic {name!r}: {m.time} stamp {how} the one "
+                "before; expected strictly increasing stamps"
+            )
     t_ns = np.frombuffer(base.t, dtype=np.int64)
     ns0 = int(t_ns[0])
     t = (t_ns - ns0) / 1e9
@@ -243,15 +253,6 @@ def _columns(path, m: BagMapping, used, topics, angle, resample, unit_check) -> 
                 )
             aligned[name] = np.arange(len(t))
             continue
-        d = np.diff(tt)
-        bad = np.flatnonzero(d <= 0)
-        if bad.size:
-            k = int(bad[0]) + 1
-            how = "repeats" if d[k - 1] == 0 else "goes back from"
-            raise LogError(
-                f"{path}: message {k + 1} of topic {name!r}: {m.time} stamp {how} the one "
-                "before; expected strictly increasing stamps"
-            )
         keep &= (t >= tt[0]) & (t <= tt[-1])
         aligned[name] = tt
     if not keep.all():
