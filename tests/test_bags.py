@@ -265,4 +265,9 @@ def test_sample_bag_and_its_twin(tmp_path):
     d = logs.read_trial_log(bag_cfg)
     csv = logs.read_log(EXAMPLES / "sample.csv")
     assert np.array_equal(d.q, csv.q) and np.array_equal(d.u, csv.u)
-    assert d.metrics == logs.trial_metrics(bag_cfg, csv)
+    # the values are bit-identical; t = ns / 1e9 may differ from the CSV's t by an ulp
+    assert np.allclose(d.t, csv.t, rtol=1e-15, atol=1e-18)
+    ref = logs.trial_metrics(bag_cfg, csv)
+    assert d.metrics is not None and d.metrics.keys() == ref.keys()
+    for k, v in ref.items():
+        assert math.isclose(d.metrics[k], v, rel_tol=1e-12), k

@@ -301,7 +301,7 @@ def write_bag(df: pd.DataFrame, path: Path, fmt: str, header: list[str]) -> None
     of it; an existing bag at ``path`` is replaced.
     """
     _rosbags()
-    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
     ts = _typestore()
     JointState = ts.types[JOINT_STATE]
@@ -322,7 +322,10 @@ def write_bag(df: pd.DataFrame, path: Path, fmt: str, header: list[str]) -> None
     try:
         plugin = StoragePlugin.MCAP if fmt == "mcap" else StoragePlugin.SQLITE3
         bag = tmp / "bag"
-        with Writer(bag, version=9, storage_plugin=plugin) as w:
+        w = Writer(bag, version=9, storage_plugin=plugin)
+        if fmt == "mcap":  # zstd-compressed MCAP chunks, about 1/3 of the size
+            w.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        with w:
             w.set_custom_data("scararepro", "\n".join(header))
             conns = {tp: w.add_connection(tp, JOINT_STATE, typestore=ts) for tp in plan}
             empty = np.empty(0, dtype=np.float64)
