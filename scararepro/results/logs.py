@@ -177,7 +177,7 @@ def _fmt(path: Path, fmt: str) -> str:
         return "parquet"
     raise LogError(
         f"{path}: cannot tell the format from the suffix {suf!r}; "
-        "expected .csv, .parquet, a ROS bag (.mcap, .db3, .bag, a rosbag2 folder) "
+        "expected .csv or .parquet, or a ROS bag (.mcap, .db3, .bag, a rosbag2 folder) "
         "(or set format: csv|parquet|bag)"
     )
 
