@@ -271,3 +271,29 @@ def test_sample_bag_and_its_twin(tmp_path):
     assert d.metrics is not None and d.metrics.keys() == ref.keys()
     for k, v in ref.items():
         assert math.isclose(d.metrics[k], v, rel_tol=1e-12), k
+
+
+def test_ros1_bag(tmp_path):
+    from rosbags.rosbag1 import Writer as Writer1
+
+    ts1 = get_typestore(Stores.ROS1_NOETIC)
+    T = ts1.types
+    path = tmp_path / "run.bag"
+    with Writer1(path) as w:
+        conns = {tp: w.add_connection(tp, JS, typestore=ts1) for tp in good_topics()}
+        for tp, msgs in good_topics().items():
+            for ns, m in msgs:
+                hdr = T["std_msgs/msg/Header"](seq=0, stamp=m.header.stamp, frame_id="")
+                m1 = T[JS](header=hdr, name=m.name, position=m.position,
+                           velocity=m.velocity, effort=m.effort)  # fmt: skip
+                w.write(conns[tp], ns, ts1.serialize_ros1(m1, JS))
+    a = bags.read_bag(path)
+    b = bags.read_bag(write_bag(tmp_path / "ros2", good_topics()))
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.u, b.u) and np.array_equal(a.t, b.t)
+
+
+def test_bag_section_on_a_csv_is_refused(tmp_path):
+    csv = tmp_path / "a.csv"
+    csv.write_text("t,q1,q2,q1_ref,q2_ref,u1,u2\n0,0,0,0,0,0,0\n")
+    with pytest.raises(logs.LogError, match="has a bag: section but this is not a ROS bag"):
+        logs.read_log(csv, bag=BagMapping())

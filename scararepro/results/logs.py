@@ -458,6 +458,11 @@ def read_log(
 
     if fmt == "bag" or (fmt == "auto" and bags.is_bag(path)):
         return bags.read_bag(path, bag, angle=angle, resample=resample, unit_check=unit_check)
+    if bag is not None:
+        raise LogError(
+            f"{path}: the trial has a bag: section but this is not a ROS bag (expected a "
+            "rosbag2 folder, .mcap, .db3 or .bag; or set format: bag)"
+        )
     if not path.is_file():
         raise LogError(f"{path}: not a regular file")
     kind = _fmt(path, fmt)
