@@ -442,6 +442,14 @@ class BagSignal(_Model):
     field: Literal["position", "velocity", "effort"]
 
 
+class BagReference(_Model):
+    """A bag's reference from a trajectory: ``q_ref(t) = trajectory(t - offset)``, ``t`` [s]
+    since the first ``q`` sample, ``offset`` [s] when the trajectory started in it."""
+
+    trajectory: Trajectory
+    offset: NonNeg = 0.0
+
+
 class BagMapping(_Model):
     """How a ROS bag (rosbag2 folder, ``.mcap``/``.db3`` file, ROS 1 ``.bag``) maps to a log.
 
@@ -451,7 +459,8 @@ class BagMapping(_Model):
     samples are the ``q`` topic's messages; other topics are aligned onto them by
     ``resample`` (``refuse``: their stamps must be the same; ``linear``: interpolated, and
     ``u`` held by ``command_hold``). ``time``: ``header`` stamps or ``receive`` (bag) time.
-    ``window``: ``[start, stop]`` [s] from the first ``q`` message. The defaults are the
+    ``window``: ``[start, stop]`` [s] from the bag's first message. ``reference``: the
+    reference from a trajectory (:class:`BagReference`), not a topic. The defaults are the
     topics ``scararepro export --format mcap|rosbag2`` writes (docs/logs.md).
     """
 
@@ -462,6 +471,8 @@ class BagMapping(_Model):
     q_ref: BagSignal = BagSignal(topic="/reference", field="position")
     dq_ref: BagSignal | None = BagSignal(topic="/reference", field="velocity")
     delta_hat: BagSignal | None = None
+    #: The reference from a trajectory instead of the q_ref / dq_ref topics.
+    reference: BagReference | None = None
     time: Literal["header", "receive"] = "header"
     command_hold: Literal["zoh", "linear"] = "zoh"
     window: tuple[NonNeg, NonNeg] | None = None
@@ -472,6 +483,12 @@ class BagMapping(_Model):
             raise ValueError("bag.joints: expected two different, non-empty joint names")
         if self.window is not None and not self.window[0] < self.window[1]:
             raise ValueError("bag.window: expected [start, stop] with start < stop")
+        both = {"q_ref", "dq_ref"} & self.model_fields_set
+        if self.reference is not None and both:
+            raise ValueError(
+                f"bag: give either reference (from a trajectory) or {sorted(both)[0]} "
+                "(a topic), not both"
+            )
         return self
 
     def is_off(self) -> bool:

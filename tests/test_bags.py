@@ -297,3 +297,28 @@ def test_bag_section_on_a_csv_is_refused(tmp_path):
     csv.write_text("t,q1,q2,q1_ref,q2_ref,u1,u2\n0,0,0,0,0,0,0\n")
     with pytest.raises(logs.LogError, match="has a bag: section but this is not a ROS bag"):
         logs.read_log(csv, bag=BagMapping())
+
+
+def test_reference_from_the_trajectory_with_an_offset(sim_run, tmp_path):
+    """A bag without /reference: q_ref from the trial's trajectory, started 0.5 s in."""
+    from scararepro.config import JointLissajous
+    from scararepro.core.trajectories import reference
+
+    r = CliRunner().invoke(app, ["export", str(sim_run), "-f", "mcap", "-o", str(tmp_path)])
+    assert r.exit_code == 0, r.output
+    trj = JointLissajous()
+    full = bags.read_bag(tmp_path / "grnn.mcap")
+    m = BagMapping(reference={"trajectory": trj.model_dump(), "offset": 0.0})
+    d = bags.read_bag(tmp_path / "grnn.mcap", m)
+    q_ref, dq_ref, _ = reference(trj, full.t)
+    assert np.allclose(d.q_ref, full.q_ref, atol=1e-12) and np.array_equal(d.q_ref, q_ref)
+    late = bags.read_bag(
+        tmp_path / "grnn.mcap",
+        m.model_copy(update={"reference": m.reference.model_copy(update={"offset": 0.5})}),
+    )
+    assert len(late.t) == 501 and "before bag.reference.offset" in late.warnings[0]
+    assert np.array_equal(late.q_ref, reference(trj, late.t)[0])
+    with pytest.raises(ValueError, match="either reference"):
+        BagMapping(
+            reference={"trajectory": trj.model_dump()}, q_ref={"topic": "/r", "field": "position"}
+        )

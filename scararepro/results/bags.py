@@ -136,7 +136,8 @@ def read_bag(
     m = mapping or BagMapping()
     if not path.exists():
         raise LogError(f"{path}: bag does not exist")
-    used = {k: getattr(m, k) for k in SIGNALS if getattr(m, k) is not None}
+    skip = ("q_ref", "dq_ref") if m.reference is not None else ()
+    used = {k: getattr(m, k) for k in SIGNALS if getattr(m, k) is not None and k not in skip}
     topics: dict[str, _Topic] = {}
     for sig in used.values():
         top = topics.setdefault(sig.topic, _Topic(sig.topic, []))
@@ -255,12 +256,12 @@ def _columns(path, m: BagMapping, used, topics, angle, resample, unit_check) -> 
             continue
         keep &= (t >= tt[0]) & (t <= tt[-1])
         aligned[name] = tt
+    if m.reference is not None:
+        keep &= t >= m.reference.offset
     if not keep.all():
         dropped = int((~keep).sum())
-        warnings.append(
-            f"{path}: {dropped:,} samples of {m.q.topic!r} outside the other topics' span "
-            "are left out"
-        )
+        span = "the other topics' span" + (" or before bag.reference.offset" if m.reference else "")
+        warnings.append(f"{path}: {dropped:,} samples of {m.q.topic!r} outside {span} are left out")
     first = int(np.argmax(keep)) if keep.any() else 0
     cols: dict[str, np.ndarray] = {"t": t[keep]}
     for key, sig in used.items():
@@ -277,6 +278,14 @@ def _columns(path, m: BagMapping, used, topics, angle, resample, unit_check) -> 
                 cols[col] = v[np.searchsorted(tt, t[keep], side="right") - 1]
             else:
                 cols[col] = np.interp(t[keep], aligned[sig.topic], v)
+    if m.reference is not None:
+        from scararepro.core.trajectories import reference
+
+        q_ref, dq_ref, _ = reference(m.reference.trajectory, cols["t"] - m.reference.offset)
+        if angle == "deg":  # in the log's unit, converted with the other angles
+            q_ref, dq_ref = np.rad2deg(q_ref), np.rad2deg(dq_ref)
+        cols |= {"q1_ref": q_ref[:, 0], "q2_ref": q_ref[:, 1]}
+        cols |= {"dq1_ref": dq_ref[:, 0], "dq2_ref": dq_ref[:, 1]}
     order = [c for pair in SIGNALS.values() for c in pair if c in cols]
     a = {"t": cols["t"], **{c: cols[c] for c in order}}
 
