@@ -318,6 +318,7 @@ def test_reference_from_the_trajectory_with_an_offset(sim_run, tmp_path):
     )
     assert len(late.t) == 501 and "before bag.reference.offset" in late.warnings[0]
     assert np.array_equal(late.q_ref, reference(trj, late.t)[0])
+    assert np.array_equal(late.u, full.u[500:]) and np.array_equal(late.q, full.q[500:])
     with pytest.raises(ValueError, match="either reference"):
         BagMapping(
             reference={"trajectory": trj.model_dump()}, q_ref={"topic": "/r", "field": "position"}

@@ -271,8 +271,8 @@ def _columns(path, m: BagMapping, used, topics, angle, resample, unit_check) -> 
             v = np.frombuffer(arr, dtype=np.float64)
             if top is base:
                 cols[col] = v[keep]
-            elif resample != "linear":
-                cols[col] = v
+            elif resample != "linear":  # same stamps as the q topic
+                cols[col] = v[keep]
             elif key == "u" and m.command_hold == "zoh":
                 tt = aligned[sig.topic]
                 cols[col] = v[np.searchsorted(tt, t[keep], side="right") - 1]

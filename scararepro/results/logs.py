@@ -529,6 +529,8 @@ def from_columns(
     warnings = list(warnings or [])
     cols = list(a)
     n = len(a["t"])
+    if any(len(v) != n for v in a.values()):  # a reader's bug, not the file's
+        raise ValueError(f"columns of unequal length: { {c: len(v) for c, v in a.items()} }")
     for c in cols:
         bad = np.flatnonzero(~np.isfinite(a[c]))
         if bad.size:
