@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from scararepro.config import MAX_SAMPLES, LogTrialConfig
+from scararepro.config import MAX_SAMPLES, BagMapping, LogTrialConfig
 from scararepro.core import metrics as metrics_mod
 from scararepro.core.controllers import sliding_variable
 from scararepro.digest import file_sha256
@@ -177,7 +177,8 @@ def _fmt(path: Path, fmt: str) -> str:
         return "parquet"
     raise LogError(
         f"{path}: cannot tell the format from the suffix {suf!r}; "
-        "expected .csv or .parquet (or set format: csv|parquet)"
+        "expected .csv or .parquet, or a ROS bag (.mcap, .db3, .bag, a rosbag2 folder) "
+        "(or set format: csv|parquet|bag)"
     )
 
 
@@ -426,6 +427,7 @@ def read_log(
     time: str = "s",
     resample: str = "refuse",
     unit_check: str = "warn",
+    bag: BagMapping | None = None,
 ) -> LogData:
     """Read, validate and complete one log file (see docs/logs.md for every rule).
 
@@ -437,6 +439,8 @@ def read_log(
     time : unit of ``t``, ``"s"`` or ``"ms"``.
     resample : ``"refuse"`` an irregular log, or interpolate it ``"linear"``-ly.
     unit_check : ``"warn"`` or ``"error"`` when ``|angle| > LOG_ANGLE_LIMIT`` with rad.
+    bag : how a ROS bag maps to the columns (``fmt="bag"``, or a bag folder or suffix);
+        None: the layout ``scararepro export --format mcap|rosbag2`` writes.
 
     Returns
     -------
@@ -450,6 +454,15 @@ def read_log(
     path = Path(path)
     if not path.exists():
         raise LogError(f"{path}: log file does not exist")
+    from scararepro.results import bags
+
+    if fmt == "bag" or (fmt == "auto" and bags.is_bag(path)):
+        return bags.read_bag(path, bag, angle=angle, resample=resample, unit_check=unit_check)
+    if bag is not None:
+        raise LogError(
+            f"{path}: the trial has a bag: section but this is not a ROS bag (expected a "
+            "rosbag2 folder, .mcap, .db3 or .bag; or set format: bag)"
+        )
     if not path.is_file():
         raise LogError(f"{path}: not a regular file")
     kind = _fmt(path, fmt)
@@ -471,14 +484,53 @@ def read_log(
         if nrows > MAX_ROWS:
             raise _too_many(path, nrows)
         df = _read_parquet(path, cols)
-    n = len(df)
 
     def where(i: int) -> str:
         return f"row {i + 1}" + (f" (line {line0 + i})" if line0 is not None else "")
 
-    if n == 0:
+    if len(df) == 0:
         raise LogError(f"{path}: no data rows (header only); expected at least {MIN_ROWS} rows")
     a = {c: df[c].to_numpy(dtype=np.float64) for c in cols}
+    return from_columns(
+        path, kind, a, where=where, angle=angle, time=time, resample=resample,
+        unit_check=unit_check, warnings=warnings, sha256=file_sha256(path),
+    )  # fmt: skip
+
+
+def from_columns(
+    path: Path,
+    kind: str,
+    a: dict[str, np.ndarray],
+    *,
+    where,
+    angle: str = "rad",
+    time: str = "s",
+    resample: str = "refuse",
+    unit_check: str = "warn",
+    warnings: list[str] | None = None,
+    sha256: str = "",
+) -> LogData:
+    """Validate and complete log columns read from any source: the one validation path.
+
+    Parameters
+    ----------
+    path : the file (or bag) named in messages.
+    kind : its format, e.g. ``"csv"`` or ``"bag"``.
+    a : column name -> (N,) float64 array; :data:`REQUIRED` and any of :data:`OPTIONAL`.
+    where : ``where(i)`` names sample ``i`` in messages (``"row 3 (line 7)"``).
+    angle, time, resample, unit_check : as for :func:`read_log`.
+    warnings : warnings gathered while reading, extended here.
+    sha256 : digest of the source, stored with the trial.
+
+    Returns
+    -------
+    LogData in rad, rad/s and s, ``t`` shifted to start at 0.
+    """
+    warnings = list(warnings or [])
+    cols = list(a)
+    n = len(a["t"])
+    if any(len(v) != n for v in a.values()):  # a reader's bug, not the file's
+        raise ValueError(f"columns of unequal length: { {c: len(v) for c, v in a.items()} }")
     for c in cols:
         bad = np.flatnonzero(~np.isfinite(a[c]))
         if bad.size:
@@ -574,7 +626,7 @@ def read_log(
                 )
     dh = np.stack([a["delta_hat1"], a["delta_hat2"]], 1) if "delta_hat1" in a else None
     return LogData(
-        path=path, format=kind, sha256=file_sha256(path), t=t, q=q, dq=dq, q_ref=q_ref,
+        path=path, format=kind, sha256=sha256, t=t, q=q, dq=dq, q_ref=q_ref,
         dq_ref=dq_ref, u=np.stack([a["u1"], a["u2"]], 1), delta_hat=dh, rows_read=n, t0=t0,
         resampled=resampled, derived=derived, warnings=warnings,
     )  # fmt: skip
@@ -641,6 +693,7 @@ def read_trial_log(cfg: LogTrialConfig, *, strict: bool = False) -> LogData:
         time=cfg.units.time,
         resample=cfg.resample,
         unit_check="error" if strict else cfg.unit_check,
+        bag=cfg.bag,
     )
     data.metrics = trial_metrics(cfg, data)
     return data
