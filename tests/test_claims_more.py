@@ -212,3 +212,31 @@ def test_observer_structure_rule_and_its_flips():
     v = claims.verdict_observer_structure(structure_table(small, small), STRUCT_SWEPT, e)
     assert v.verdict == claims.NOT_REPRODUCED
     assert claims.verdict_observer_structure(None, [], e).verdict == claims.NOT_ASSESSED
+
+
+def test_verdicts_from_a_small_run_of_experiment_1(tmp_path):
+    """The report's builder takes the verdicts from stored runs: a 30 s Experiment 1 (the
+    payload step is at 25 s) gives computed verdicts for convergence and robustness, equal to
+    the rules applied by hand to the stored series; with no study run, the study claims are
+    'not assessed' (never a made-up verdict)."""
+    from conftest import REPO
+
+    from scararepro.config import load_experiment
+    from scararepro.report.build import load_experiment_results, more_verdicts
+    from scararepro.results.runner import run_experiment
+
+    exp = load_experiment(REPO / "configs/paper/exp1-controllers.yaml", ["timing.T=30"])
+    run_experiment(exp, tmp_path / "runs", engine="auto")
+    e1 = load_experiment_results(tmp_path / "runs" / exp.name, with_series=True)
+    got = {v.claim_id: v for v in more_verdicts(tmp_path / "runs", e1)}
+    assert got["robustness-payload"].verdict != claims.NOT_ASSESSED
+    assert got["asymptotic-convergence"].verdict != claims.NOT_ASSESSED
+    for cid in ("observer-structure", "chattering-high-frequency", "alternative-saturation"):
+        assert got[cid].verdict == claims.NOT_ASSESSED, cid
+    series = {t.name: t.series for t in e1.trials}
+    tc = exp.trials[0].plant.payload.change.time
+    again = claims.verdict_robustness(series, float(tc), entry("robustness-payload"))
+    assert again.verdict == got["robustness-payload"].verdict
+    # the same run with the step removed cannot assess recovery from it
+    none = claims.verdict_robustness(series, None, entry("robustness-payload"))
+    assert none.verdict == claims.NOT_ASSESSED
