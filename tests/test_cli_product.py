@@ -225,3 +225,18 @@ def test_progress_lines_are_never_wrapped(cli, tmp_path):
     assert res.exit_code == 0, res.stderr
     assert any(line.startswith("[1/1] wrap/") and line.endswith("Ts=0.001 s")
                for line in res.stderr.splitlines()), res.stderr  # fmt: skip
+
+
+def test_installed_build_reports_the_stamped_version_and_commit(monkeypatch):
+    """An installed copy (no source checkout) reads the commit setuptools-scm stamped."""
+    import types
+
+    import scararepro
+    from scararepro.results import provenance
+
+    fake = types.SimpleNamespace(__version__="0.1.dev3+gabc1234.d20261215")
+    monkeypatch.setattr(scararepro, "_version", fake, raising=False)
+    monkeypatch.setattr(provenance, "source_checkout", lambda: None)
+    info = provenance.build_info()
+    assert info == {"version": "0.1.dev3+gabc1234.d20261215", "commit": "abc1234", "from": "build"}
+    assert provenance.workdir_repository(Path("/")) is None, "outside git: no user repository"

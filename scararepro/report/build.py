@@ -247,6 +247,20 @@ def fmt_value(x: Any) -> str:
     return str(x)
 
 
+def plain_math(s: str) -> str:
+    """Inline TeX of a quoted claim as plain text (the paper's ``$\\text{tanh}(\\cdot)$``).
+
+    >>> plain_math(r"an alternative of $\\text{tanh}(\\cdot)$ or $\\text{sat}(\\cdot)$")
+    'an alternative of tanh(·) or sat(·)'
+    """
+
+    def text(m: re.Match) -> str:
+        t = re.sub(r"\\text\{([^}]*)\}", r"\1", m.group(1)).replace(r"\cdot", "·")
+        return t.replace("\\", "")
+
+    return re.sub(r"\$([^$]+)\$", text, s)
+
+
 def csv_num(x: Any) -> str:
     """A number written so that it parses back to the identical float."""
     if x is None:
@@ -808,6 +822,7 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
     )
     env.filters["num"] = fmt_num
     env.filters["value"] = fmt_value
+    env.filters["plain_math"] = plain_math
     env.globals["status_text"] = status_text
     html = env.get_template("report.html.j2").render(
         version=__version__,

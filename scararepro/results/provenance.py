@@ -10,6 +10,7 @@ The repository of the folder the user works in, if any, is recorded apart
 from __future__ import annotations
 
 import platform
+import re
 import subprocess
 from importlib import metadata
 from pathlib import Path
@@ -60,7 +61,10 @@ def build_info() -> dict[str, str | None]:
         commit: str | None = getattr(_version, "__commit_id__", None)
     except ImportError:
         version, commit = _installed_version(), None
-    if commit and commit.startswith("g") and len(commit) > 7:
+    if commit is None:  # setuptools-scm 8 stamps the commit in the local version: +g<sha>
+        m = re.search(r"\+g([0-9a-f]{7,40})", version)
+        commit = m.group(1) if m else None
+    elif commit.startswith("g") and len(commit) > 7:
         commit = commit[1:]  # setuptools-scm's short node is "g" + the abbreviated sha
     checkout = source_checkout()
     if checkout is not None:
