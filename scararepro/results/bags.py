@@ -26,7 +26,7 @@ import pandas as pd
 
 from scararepro.config import BagMapping, BagSignal
 from scararepro.digest import path_sha256
-from scararepro.results.logs import MAX_ROWS, LogData, LogError, from_columns
+from scararepro.results.logs import MAX_ROWS, LogData, LogError, first_not_increasing, from_columns
 
 #: The message type of every mapped topic.
 JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -223,11 +223,9 @@ def _columns(path, m: BagMapping, used, topics, angle, resample, unit_check) -> 
             span = f" in bag.window {list(m.window)} s" if m.window is not None else ""
             raise LogError(f"{path}: no messages on topic {name!r}{span}; expected some")
     for name, top in topics.items():  # np.interp and the stamp comparison need this
-        d = np.diff(np.frombuffer(top.t, dtype=np.int64))
-        bad = np.flatnonzero(d <= 0)
-        if bad.size:
-            k = int(bad[0]) + 1
-            how = "repeats" if d[k - 1] == 0 else "goes back from"
+        hit = first_not_increasing(np.frombuffer(top.t, dtype=np.int64))
+        if hit is not None:
+            k, how = hit
             raise LogError(
                 f"{path}: message {k + 1} of topic {name!r}: {m.time} stamp {how} the one "
                 "before; expected strictly increasing stamps"

@@ -130,6 +130,23 @@ class LogData:
 
 
 # --------------------------------------------------------------------------- pure helpers
+def first_not_increasing(x: np.ndarray) -> tuple[int, str] | None:
+    """``(i, how)`` for the first ``x[i] <= x[i - 1]`` (``how``: ``"repeats"`` or ``"goes back
+    from"``), or None when ``x`` is strictly increasing (times, stamps).
+
+    >>> first_not_increasing(np.array([0, 1, 1, 2])), first_not_increasing(np.array([0, 2, 1]))
+    ((2, 'repeats'), (2, 'goes back from'))
+    >>> first_not_increasing(np.array([0.0, 0.5])) is None
+    True
+    """
+    d = np.diff(x)
+    bad = np.flatnonzero(d <= 0)
+    if not bad.size:
+        return None
+    i = int(bad[0]) + 1
+    return i, "repeats" if d[i - 1] == 0 else "goes back from"
+
+
 def derivative(x: np.ndarray, dt: float) -> np.ndarray:
     """Second-order finite differences on a uniform grid of step ``dt``.
 
@@ -543,11 +560,9 @@ def from_columns(
         raise LogError(f"{path}: {n} data rows; expected at least {MIN_ROWS}")
     _check_ranges(path, a, angle, time, where)
     t = a.pop("t")
-    d = np.diff(t)
-    bad = np.flatnonzero(d <= 0)
-    if bad.size:
-        i = int(bad[0]) + 1
-        how = "repeats" if d[i - 1] == 0 else "goes back from"
+    hit = first_not_increasing(t)
+    if hit is not None:
+        i, how = hit
         raise LogError(
             f"{path}: {where(i)}, column 't': time {how} {float(t[i - 1])!r} "
             f"(t = {float(t[i])!r}); "
