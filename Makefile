@@ -6,7 +6,7 @@ REPORTS ?= reports
 export MPLBACKEND := Agg
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint format typecheck reproduce bench studies clean
+.PHONY: help install test lint format typecheck reproduce bench studies mutation clean
 
 help: ## Show this help
 	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*?## "}{printf "  %-12s %s\n", $$1, $$2}'
@@ -42,6 +42,9 @@ studies: install ## Run every sweep study in configs/studies/*.yaml (resumes; se
 
 bench: install ## Benchmarks: per-step time and throughput, as ratios to the fastest
 	$(PY) benchmarks/run.py
+
+mutation: ## Mutation score per core module (mutmut, own unit tests only; slow, not in CI)
+	bash .ci/mutation
 
 clean: ## Remove results, reports and caches (not the venv)
 	rm -rf $(RUNS) $(REPORTS)/* .pytest_cache .mypy_cache .ruff_cache .hypothesis
