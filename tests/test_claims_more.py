@@ -7,17 +7,17 @@ variant that flips it. Thresholds are read from the packaged claims file, never 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import REPO
 
 from scararepro.core.stats import EQUIVALENCE_MARGIN
 from scararepro.report import claims
 from scararepro.report.reference import ReferenceValuesError, load_claims
 
-PAPER_TEXT = Path("/work/shared/paper/000_a07c0490e92bc097.txt")
+PAPER_TEXT = REPO.parent / "shared" / "paper" / "000_a07c0490e92bc097.txt"  # beside the clone
 SWEPT = ["saturation.kind", "plant.payload.mass"]
 
 
