@@ -24,6 +24,7 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import (
     BaseModel,
+    BeforeValidator,
     ConfigDict,
     Discriminator,
     Field,
@@ -71,6 +72,22 @@ def _pair(v: PerJoint) -> tuple[float, float]:
 
 
 # --------------------------------------------------------------------------- trajectory
+def _is_off(section: Any) -> bool:
+    """Whether an optional section is off: its ``is_off()``, else equal to its default."""
+    off = getattr(section, "is_off", None)
+    return bool(off()) if callable(off) else section == type(section)()
+
+
+def optional_section(default: Any) -> Any:
+    """A config section that is left out of the dump (and so of the config hash) while it
+    is off (:func:`_is_off`): adding one to the schema keeps every stored config hash.
+
+    The one rule for sections added after the hash was fixed (``controller.robust``, a
+    new observer's settings): ``name: Section = optional_section(Section())``.
+    """
+    return Field(default=default, exclude_if=_is_off)
+
+
 class SmoothStart(_Model):
     """Blend the reference in from its centre over ``duration`` seconds (quintic ramp)."""
 
@@ -129,6 +146,20 @@ class Payload(_Model):
     change: PayloadChange | None = None
 
 
+class Stick(_Model):
+    """Dry friction that sticks (docs/model.md 2.3a): static level and Stribeck curve.
+
+    While a joint slips, its dry friction is ``sign(v) (f_c + (f_s - f_c) exp(-(v/v_s)^2))``
+    with ``f_s = static_scale * f_c``; a joint whose velocity reaches zero sticks (v = 0
+    exactly, located inside the RK4 step) while the torque needed to hold it stays within
+    ``f_s``. Replaces the smoothed ``coulomb_width`` term, which is then not used.
+    """
+
+    static_scale: Annotated[float, Field(ge=1.0)] = 1.0
+    #: Stribeck velocity v_s [rad/s].
+    stribeck_velocity: Pos = 0.01
+
+
 class Friction(_Model):
     """Scale factors on eq. (4)'s viscous (diag of C) and Coulomb (f) coefficients."""
 
@@ -136,6 +167,8 @@ class Friction(_Model):
     coulomb_scale: NonNeg = 1.0
     #: Coulomb smoothing: ``f_c tanh(dq / width)`` [rad/s]; 0 means the discontinuous sign.
     coulomb_width: NonNeg = 0.01
+    #: Stick-slip dry friction with a static level (off: the smoothed or sign term above).
+    stick: Stick | None = optional_section(None)
 
 
 class Noise(_Model):
@@ -152,6 +185,74 @@ class Quantisation(_Model):
     dq_step: NonNeg = 0.0
 
 
+def _pos_pair(v: Any) -> Any:
+    return (v, v) if isinstance(v, int | float) and not isinstance(v, bool) else v
+
+
+PosPair = Annotated[tuple[Pos, Pos], BeforeValidator(_pos_pair)]
+NonNegPair = Annotated[tuple[NonNeg, NonNeg], BeforeValidator(_pos_pair)]
+Samples = Annotated[int, Field(ge=0, le=1000)]
+
+
+class Actuator(_Model):
+    """What lies between the command ``u`` and the joint torque (docs/model.md 2.3b).
+
+    ``bandwidth`` [Hz] per joint: the torque follows ``u`` through a first-order lag
+    ``tau' = 2 pi f_c (u - tau)`` (the drive's current loop), integrated exactly over the
+    held sample; ``rate_limit`` [torque units / s] bounds ``|tau'|``. A scalar applies to
+    both joints; ``null`` leaves that part out.
+    """
+
+    bandwidth: PosPair | None = None
+    rate_limit: PosPair | None = None
+
+    def is_off(self) -> bool:
+        return self.bandwidth is None and self.rate_limit is None
+
+
+class Delay(_Model):
+    """Transport delay in whole samples (docs/model.md 2.3c): the drive applies the command
+    of ``command`` samples ago; the controller sees the measurement of ``measurement``
+    samples ago."""
+
+    command: Samples = 0
+    measurement: Samples = 0
+
+
+class VelocityEstimate(_Model):
+    """How the controller obtains ``dq`` (docs/model.md 2.3d).
+
+    ``measured``: the true velocity plus ``noise.dq_std`` and ``quantisation.dq_step`` (a
+    velocity sensor). ``difference``: the backward difference of the measured (noisy,
+    quantised) angle over ``Ts``, through a first-order low-pass of ``cutoff`` [Hz]
+    (``null``: unfiltered), as a drive without a tachometer computes it.
+    """
+
+    estimate: Literal["measured", "difference"] = "measured"
+    cutoff: Pos | None = None
+
+
+class Elasticity(_Model):
+    """A two-mass joint per axis (docs/model.md 2.3e): motor inertia ``J_m`` driven by the
+    torque, coupled to the link through stiffness ``K`` and damping ``D``
+    (``J_m th'' = tau - K (th - q) - D (th' - q')``; the link sees ``K (th - q) + D (th' - q')``).
+    ``measure`` says which side the encoder is on. Off while ``stiffness`` is null."""
+
+    stiffness: PosPair | None = None
+    damping: NonNegPair = (0.0, 0.0)
+    motor_inertia: PosPair = (0.05, 0.01)
+    measure: Literal["link", "motor"] = "link"
+
+    def is_off(self) -> bool:
+        return self.stiffness is None
+
+
+def default_excluded(default: Any) -> Any:
+    """A scalar option left out of the dump (and the config hash) while it has its default
+    value: the scalar form of :func:`optional_section`."""
+    return Field(default=default, exclude_if=lambda v: v == default)
+
+
 class PlantConfig(_Model):
     """The "true" plant. Inertia and friction start from eq. (4) and are modified here."""
 
@@ -166,6 +267,30 @@ class PlantConfig(_Model):
     u_max: Pos | None = None
     #: Divergence bound on |dq_i| [rad/s].
     dq_max: Pos = 100.0
+    #: Hardware effects (issue 14), each off by default and out of the config hash while off.
+    actuator: Actuator = optional_section(Actuator())
+    delay: Delay = optional_section(Delay())
+    velocity: VelocityEstimate = optional_section(VelocityEstimate())
+    elasticity: Elasticity = optional_section(Elasticity())
+    #: Which engine integrates the true plant: our equations, or MuJoCo (docs/mujoco.md).
+    engine: Literal["analytic", "mujoco"] = default_excluded("analytic")
+
+    @model_validator(mode="after")
+    def _hardware_consistent(self) -> PlantConfig:
+        v = self.velocity
+        if v.estimate == "difference" and (self.noise.dq_std > 0 or self.quantisation.dq_step > 0):
+            raise ValueError(
+                "velocity.estimate 'difference' computes dq from q: noise.dq_std and "
+                "quantisation.dq_step would not be used; set them to 0"
+            )
+        if v.estimate == "measured" and v.cutoff is not None:
+            raise ValueError("velocity.cutoff filters the 'difference' estimate only")
+        if self.friction.stick is not None and not self.elasticity.is_off():
+            raise ValueError(
+                "friction.stick with elasticity is not implemented (stick-slip is located "
+                "on the rigid arm); use one of them"
+            )
+        return self
 
 
 # --------------------------------------------------------------------------- controller
@@ -243,22 +368,6 @@ def _registered(registry: str, what: str, v: str) -> str:
     if v not in names:
         raise ValueError(f"unknown {what} {v!r}; expected one of {sorted(names)}")
     return v
-
-
-def _is_off(section: Any) -> bool:
-    """Whether an optional section is off: its ``is_off()``, else equal to its default."""
-    off = getattr(section, "is_off", None)
-    return bool(off()) if callable(off) else section == type(section)()
-
-
-def optional_section(default: Any) -> Any:
-    """A config section that is left out of the dump (and so of the config hash) while it
-    is off (:func:`_is_off`): adding one to the schema keeps every stored config hash.
-
-    The one rule for sections added after the hash was fixed (``controller.robust``, a
-    new observer's settings): ``name: Section = optional_section(Section())``.
-    """
-    return Field(default=default, exclude_if=_is_off)
 
 
 class RobustAdaptation(_Model):

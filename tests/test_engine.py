@@ -238,8 +238,18 @@ def test_registry_codes_name_kernel_branches():
 
 def test_known_keys_cover_the_schema():
     """Every key of the schema is implemented by the kernel or refused off its default:
-    today none is refused. A key added to the schema shows up here, to be decided on."""
-    assert engine._unknown_paths(engine.known_keys()) == ()
+    exactly the keys of ``REFERENCE_ONLY``. A key added to the schema shows up here, to be
+    decided on."""
+    unknown = {".".join(p) for p in engine._unknown_paths(engine.known_keys())}
+    covered = {
+        k for k in unknown if any(k == r or k.startswith(r + ".") for r in engine.REFERENCE_ONLY)
+    }
+    assert unknown == covered
+    assert {
+        r
+        for r in engine.REFERENCE_ONLY
+        if not any(k == r or k.startswith(r + ".") for k in unknown)
+    } == set()
     assert engine.known_keys() >= {"controller.grnn", "controller.mlp"}
 
 

@@ -174,6 +174,20 @@ KNOWN_KEYS = frozenset(
 )  # fmt: skip
 
 
+#: Keys of the schema the kernel does not implement: off their default, ``auto`` runs the
+#: reference loop and says so (``result.extra["engine_fallback"]``), ``numba`` refuses.
+REFERENCE_ONLY = frozenset(
+    {
+        "plant.engine",
+        "plant.friction.stick",
+        "plant.actuator",
+        "plant.delay",
+        "plant.velocity",
+        "plant.elasticity",
+    }
+)
+
+
 def known_keys() -> frozenset[str]:
     """:data:`KNOWN_KEYS` plus ``controller.<section>`` of every registered observer.
 

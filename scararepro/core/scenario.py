@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from scararepro.config import CartesianLissajous, JointLissajous, TrialConfig
+from scararepro.core.hardware import elastic_step_limit
 from scararepro.core.model import ArmParams, forward_kinematics, nominal_params, with_payload
 from scararepro.core.trajectories import reference, reference_range
 
@@ -82,6 +83,50 @@ def plant_params(cfg: TrialConfig, mass: float) -> ArmParams:
         coulomb_width=f.coulomb_width,
     )
     return with_payload(base, mass, pc.link_lengths, consistent=consistent)
+
+
+def plant_problem(cfg: TrialConfig) -> str | None:
+    """Why the true plant of ``cfg`` cannot be simulated as configured, in one line naming
+    the key, or None. Checked before anything runs (``scararepro run`` and ``sweep``)."""
+    pc = cfg.plant
+    h = cfg.timing.Ts / cfg.timing.substeps
+    if not pc.elasticity.is_off():
+        el = pc.elasticity
+        masses = [pc.payload.mass] + ([pc.payload.change.mass] if pc.payload.change else [])
+        limit = min(
+            elastic_step_limit(plant_params(cfg, m), el.stiffness, el.motor_inertia) for m in masses
+        )
+        if h > limit:
+            need = int(-(-cfg.timing.Ts // limit))
+            return (
+                f"plant.elasticity: the stiffest joint mode needs an RK4 step below {limit:.3g} s, "
+                f"Ts/substeps is {h:.3g} s; set timing.substeps to at least {need}"
+            )
+    if pc.engine == "mujoco":
+        why = None
+        if pc.coriolis != "consistent":
+            why = "plant.coriolis 'printed' is not a physical arm; use 'consistent'"
+        elif pc.actuator.rate_limit is not None:
+            why = "plant.actuator.rate_limit has no MuJoCo actuator; leave it null"
+        elif not pc.elasticity.is_off():
+            why = "plant.elasticity is not built into the MuJoCo model; leave it off"
+        elif pc.friction.stick is None and pc.friction.coulomb_scale > 0.0:
+            why = (
+                "plant.friction: MuJoCo's dry friction is its frictionloss constraint, not the "
+                "tanh/sign term; set plant.friction.stick: {static_scale: 1} (or coulomb_scale: 0)"
+            )
+        elif pc.friction.stick is not None and pc.friction.stick.static_scale != 1.0:
+            why = (
+                "plant.friction.stick.static_scale: MuJoCo's frictionloss has no Stribeck "
+                "curve; use 1"
+            )
+        if why:
+            return f"plant.engine mujoco: {why}"
+        try:
+            import mujoco  # noqa: F401
+        except ImportError:
+            return "plant.engine mujoco needs the mujoco package: pip install 'scararepro[mujoco]'"
+    return None
 
 
 def n_samples(cfg: TrialConfig) -> int:

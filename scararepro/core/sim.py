@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from scararepro.config import TrialConfig
+from scararepro.core import hardware as hw
 from scararepro.core.controllers import SMC, sliding_variable
 from scararepro.core.model import ArmParams, forward_dynamics
 from scararepro.core.scenario import (
@@ -28,6 +29,7 @@ from scararepro.core.scenario import (
     fault_mask,
     n_samples,
     plant_params,
+    plant_problem,
     reference_arrays,
 )
 
@@ -64,11 +66,96 @@ def _measure(
     return qm, dqm
 
 
+class _TruePlant:
+    """The true plant of one trial: its state and how it is advanced over a sample.
+
+    ``rigid`` (eq. 1 with the plant options of 2.3), ``elastic`` (2.3e), ``stick`` (2.3a)
+    or ``mujoco`` (docs/mujoco.md); the drive (2.3b) shapes the torque inside the sample.
+    """
+
+    def __init__(self, cfg: TrialConfig, q: np.ndarray, dq: np.ndarray, p: ArmParams):
+        pc = cfg.plant
+        self.cfg, self.p = cfg, p
+        self.q, self.dq = q, dq
+        self.drive = hw.make_drive(pc.actuator)
+        el = pc.elasticity
+        self.kind = "rigid"
+        if pc.engine == "mujoco":
+            from scararepro.core.mujoco_plant import arm_for
+
+            self.kind = "mujoco"
+            self.mj = arm_for(cfg, p)
+            self.mj.reset(q, dq)
+            self.drive = hw.make_drive(type(pc.actuator)())  # the lag is MuJoCo's filter
+        elif not el.is_off():
+            self.kind = "elastic"
+            self.k = np.array(el.stiffness, dtype=float)
+            self.d = np.array(el.damping, dtype=float)
+            self.jm = np.array(el.motor_inertia, dtype=float)
+            self.y = np.concatenate([q, dq, q, dq])  # the springs start relaxed
+        elif pc.friction.stick is not None:
+            self.kind = "stick"
+            self.stick = pc.friction.stick
+            self.st = hw.initial_stick_state(dq)
+
+    def sensed(self) -> tuple[np.ndarray, np.ndarray]:
+        """The state the encoder reads: the link, or the motor of an elastic joint."""
+        if self.kind == "elastic" and self.cfg.plant.elasticity.measure == "motor":
+            return self.y[4:6].copy(), self.y[6:8].copy()
+        return self.q, self.dq
+
+    def advance(self, u: np.ndarray, p: ArmParams, ts: float, sub: int) -> None:
+        """Integrate one sample ``ts`` with command ``u`` held (zero-order hold)."""
+        h = ts / sub
+        drive = self.drive
+        if self.kind == "mujoco":
+            if p is not self.p:
+                self.mj.set_params(p)
+            self.q, self.dq = self.mj.step(u, sub)
+        elif self.kind == "elastic":
+            for i in range(sub):
+                self.y = hw.rk4_elastic(self.y, drive, u, i * h, h, p, self.k, self.d, self.jm)
+            self.q, self.dq = self.y[0:2].copy(), self.y[2:4].copy()
+        elif self.kind == "stick":
+            sp = hw.stick_params(p, self.stick)
+            for i in range(sub):
+                self.q, self.dq = hw.stick_substep(
+                    self.q, self.dq, drive, u, i * h, h, p, sp, self.st
+                )
+        elif drive.ideal:
+            for _ in range(sub):
+                self.q, self.dq = rk4_step(self.q, self.dq, u, p, h)
+        else:
+            for i in range(sub):
+                self.q, self.dq = rk4_drive(self.q, self.dq, drive, u, i * h, h, p)
+        self.p = p
+        drive.end_sample(u, ts)
+
+
+def rk4_drive(q, dq, drive: hw.Drive, u, s0: float, h: float, p: ArmParams):
+    """:func:`rk4_step` with the drive's torque at each stage's time ``s0 + c h``."""
+    t0, tm, t1 = drive.torque(u, s0), drive.torque(u, s0 + 0.5 * h), drive.torque(u, s0 + h)
+    k1q, k1v = dq, forward_dynamics(q, dq, t0, p)
+    k2q = dq + 0.5 * h * k1v
+    k2v = forward_dynamics(q + 0.5 * h * k1q, k2q, tm, p)
+    k3q = dq + 0.5 * h * k2v
+    k3v = forward_dynamics(q + 0.5 * h * k2q, k3q, tm, p)
+    k4q = dq + h * k3v
+    k4v = forward_dynamics(q + h * k3q, k4q, t1, p)
+    return (
+        q + h / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q),
+        dq + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v),
+    )
+
+
 def simulate(cfg: TrialConfig, progress=None) -> SimResult:
     """Run one simulated trial of ``cfg`` and return its :class:`SimResult`.
 
     ``progress``, if given, is called as ``progress(k, K)`` every 1000 samples.
     """
+    why = plant_problem(cfg)
+    if why:
+        raise ValueError(why)
     ts, sub = cfg.timing.Ts, cfg.timing.substeps
     k_total = n_samples(cfg)
     t, q_ref, dq_ref, ddq_ref, lo, hi = reference_arrays(cfg)
@@ -87,17 +174,30 @@ def simulate(cfg: TrialConfig, progress=None) -> SimResult:
     out = {k: np.zeros((n, 2)) for k in ("q", "dq", "e", "r", "u", "dh", "w")}
     q = q_ref[0] + np.asarray(cfg.trajectory.initial_error)
     dq = dq_ref[0] + np.asarray(cfg.trajectory.initial_velocity_error)
+    plant = _TruePlant(cfg, q, dq, p_before)
     status, when, reason, fallbacks = "ok", None, None, 0
     last = n
     faulty = fault_mask(cfg, n)
     stale_meas = cfg.faults.target == "measurement"
+    delay = cfg.plant.delay
+    sensor_line = hw.DelayLine(delay.measurement, plant.sensed())
+    command_line = hw.DelayLine(delay.command, np.zeros(2))
+    vel = None
+    if cfg.plant.velocity.estimate == "difference":
+        beta = hw.lowpass_gain(cfg.plant.velocity.cutoff, ts)
+        vel = hw.VelocityEstimator(beta, ts, *plant.sensed())
     qm, dqm = q, dq
     u_sent = np.zeros(2)
     for k in range(n):
+        q, dq = plant.q, plant.dq
+        seen = sensor_line.push(plant.sensed())  # what reaches the controller at k
         if faulty[k] and stale_meas:
-            pass  # the controller keeps the last measurement it received
+            if vel is not None:  # the controller keeps the last measurement it received
+                vel.missed()
         else:
-            qm, dqm = _measure(q, dq, cfg, rng)
+            qm, dqm = _measure(seen[0], seen[1], cfg, rng)
+            if vel is not None:
+                dqm = vel.received(qm)
         e = qm - q_ref[k]
         de = dqm - dq_ref[k]
         co = ctrl.step(qm, dqm, ddq_ref[k], e, de, ts)
@@ -114,10 +214,9 @@ def simulate(cfg: TrialConfig, progress=None) -> SimResult:
             break
         if k == k_total:
             break
-        p = p_before if t[k] < t_change else p_after
-        h = ts / sub
-        for _ in range(sub):
-            q, dq = rk4_step(q, dq, u, p, h)
+        applied = command_line.push(u)  # what the drive applies over this sample
+        plant.advance(applied, p_before if t[k] < t_change else p_after, ts, sub)
+        q, dq = plant.q, plant.dq
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
             status, when, reason, last = "diverged", float(t[k + 1]), "non-finite state", k + 1
             break
