@@ -240,8 +240,9 @@ class Elasticity(_Model):
 
     stiffness: PosPair | None = None
     damping: NonNegPair = (0.0, 0.0)
-    motor_inertia: PosPair = (0.05, 0.01)
-    measure: Literal["link", "motor"] = "link"
+    motor_inertia: PosPair = (0.5, 0.1)
+    #: The encoder's side: ``motor`` (an industrial SCARA's, before the gear) or ``link``.
+    measure: Literal["link", "motor"] = "motor"
 
     def is_off(self) -> bool:
         return self.stiffness is None

@@ -11,6 +11,7 @@ to disk here.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -102,6 +103,17 @@ def plant_problem(cfg: TrialConfig) -> str | None:
                 f"plant.elasticity: the stiffest joint mode needs an RK4 step below {limit:.3g} s, "
                 f"Ts/substeps is {h:.3g} s; set timing.substeps to at least {need}"
             )
+    bw = pc.actuator.bandwidth
+    if bw is not None and pc.engine == "analytic":
+        # RK4 samples the drive's torque at 0, h/2, h: Simpson's rule on exp(-wc s), within
+        # 0.5 % of the lag's integral while wc h <= 2, and a spurious lag of ~h/6 beyond.
+        wc = 2.0 * math.pi * max(bw)
+        if wc * h > 2.0:
+            need = math.ceil(wc * cfg.timing.Ts / 2.0)
+            return (
+                f"plant.actuator.bandwidth: a {max(bw):g} Hz lag needs an RK4 step below "
+                f"{2.0 / wc:.3g} s, Ts/substeps is {h:.3g} s; set timing.substeps to at least {need}"
+            )
     if pc.engine == "mujoco":
         why = None
         if pc.coriolis != "consistent":
@@ -110,10 +122,15 @@ def plant_problem(cfg: TrialConfig) -> str | None:
             why = "plant.actuator.rate_limit has no MuJoCo actuator; leave it null"
         elif not pc.elasticity.is_off():
             why = "plant.elasticity is not built into the MuJoCo model; leave it off"
-        elif pc.friction.stick is None and pc.friction.coulomb_scale > 0.0:
+        elif (
+            pc.friction.stick is None
+            and pc.friction.coulomb_scale > 0.0
+            and pc.friction.coulomb_width > 0.0
+        ):
             why = (
-                "plant.friction: MuJoCo's dry friction is its frictionloss constraint, not the "
-                "tanh/sign term; set plant.friction.stick: {static_scale: 1} (or coulomb_scale: 0)"
+                "plant.friction.coulomb_width: MuJoCo's dry friction is its frictionloss "
+                "constraint, not a tanh; set coulomb_width: 0 (or friction.stick: "
+                "{static_scale: 1}, or coulomb_scale: 0)"
             )
         elif pc.friction.stick is not None and pc.friction.stick.static_scale != 1.0:
             why = (
