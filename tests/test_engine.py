@@ -98,6 +98,13 @@ OPTIONS = {
     "robust_emod": {"controller": {"robust": {"kind": "emod", "nu": 2.0}}},
     "robust_deadzone": {"controller": {"robust": {"kind": "deadzone", "d0": 0.05}}},
     "robust_projection": {"controller": {"robust": {"kind": "projection", "bound": 0.02}}},
+    # hardware realism (issue 14, docs/model.md 2.3)
+    "delay_command": {"plant": {"delay": {"command": 3}}},
+    "delay_measurement": {"plant": {"delay": {"measurement": 2}, "noise": {"q_std": 1e-4}},
+                          "timing": {"seed": 3}},
+    "delay_both_faults": {"plant": {"delay": {"command": 1, "measurement": 4},
+                                    "noise": {"q_std": 1e-4, "dq_std": 1e-3}},
+                          "faults": {"rate": 0.05, "hold_samples": 5}},
 }  # fmt: skip
 
 

@@ -122,7 +122,9 @@ I_NOISE = 8  # noise enabled (the noise array has K + 1 rows)
 I_UMAX = 9  # u_max enabled
 I_STALE = 10  # faults hold the measurement (1) or the command (0)
 I_ROBUST = 11  # robust adaptation: controllers.ROBUST_LAWS[...].engine_code (R_* below)
-NI = 12
+I_DCMD = 12  # plant.delay.command [samples]
+I_DMEAS = 13  # plant.delay.measurement [samples]
+NI = 14
 
 #: The kernel's observer branches; ``ControllerKind.engine_code`` names one of them.
 OBS_NONE, OBS_GRNN, OBS_MLP = 0, 1, 2
@@ -160,7 +162,7 @@ KNOWN_KEYS = frozenset(
         "controller.gains.xi", "controller.kind",
         "controller.law_form", "controller.loop", "controller.model_coriolis",
         "controller.robust",
-        "plant.coriolis", "plant.dq_max", "plant.friction.coulomb_scale",
+        "plant.coriolis", "plant.delay", "plant.dq_max", "plant.friction.coulomb_scale",
         "plant.friction.coulomb_width", "plant.friction.viscous_scale", "plant.inertia_scale",
         "plant.link_lengths", "plant.noise.dq_std", "plant.noise.q_std", "plant.payload.change",
         "plant.payload.mass", "plant.quantisation.dq_step", "plant.quantisation.q_step",
@@ -181,7 +183,6 @@ REFERENCE_ONLY = frozenset(
         "plant.engine",
         "plant.friction.stick",
         "plant.actuator",
-        "plant.delay",
         "plant.velocity",
         "plant.elasticity",
     }
@@ -423,11 +424,34 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, s
     qm0, qm1, dqm0, dqm1 = q0, q1, dq0, dq1
     us0 = 0.0
     us1 = 0.0
+    # transport delays (hardware.DelayLine): the sensor line holds the sensed state, filled
+    # with the initial one; the command line holds what the controller sent, zeros first
+    n_dm = ip[I_DMEAS]
+    n_dc = ip[I_DCMD]
+    sline = np.empty((n_dm, 4))
+    for j in range(n_dm):
+        sline[j, 0] = q0
+        sline[j, 1] = q1
+        sline[j, 2] = dq0
+        sline[j, 3] = dq1
+    cline = np.zeros((n_dc, 2))
+    i_dm = 0
+    i_dc = 0
     for k in range(kk + 1):
         faulty = faults and fault[k] != 0
+        # 0. what reaches the controller at k: the sensed state, n_dm samples late
+        sq0, sq1, sdq0, sdq1 = q0, q1, dq0, dq1
+        if n_dm > 0:
+            o0, o1, o2, o3 = sline[i_dm, 0], sline[i_dm, 1], sline[i_dm, 2], sline[i_dm, 3]
+            sline[i_dm, 0] = sq0
+            sline[i_dm, 1] = sq1
+            sline[i_dm, 2] = sdq0
+            sline[i_dm, 3] = sdq1
+            i_dm = (i_dm + 1) % n_dm
+            sq0, sq1, sdq0, sdq1 = o0, o1, o2, o3
         # 1. measurement (a stale-measurement fault keeps the last one received)
         if not (faulty and stale_meas):
-            qm0, qm1, dqm0, dqm1 = q0, q1, dq0, dq1
+            qm0, qm1, dqm0, dqm1 = sq0, sq1, sdq0, sdq1
             if noisy:
                 qm0 = qm0 + q_std * noise[n_meas, 0]
                 qm1 = qm1 + q_std * noise[n_meas, 1]
@@ -621,7 +645,14 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, s
             break
         if k == kk:
             break
-        # 5. plant over one sample, zero-order hold, fixed-step RK4
+        # 5. plant over one sample, zero-order hold, fixed-step RK4, with the command
+        # of n_dc samples ago
+        if n_dc > 0:
+            ap0, ap1 = cline[i_dc, 0], cline[i_dc, 1]
+            cline[i_dc, 0] = u0
+            cline[i_dc, 1] = u1
+            i_dc = (i_dc + 1) % n_dc
+            u0, u1 = ap0, ap1
         p = arm[1] if t[k] < t_change else arm[2]
         for _ in range(sub):
             k1v0, k1v1 = _fdyn(q0, q1, dq0, dq1, u0, u1, p)
@@ -899,6 +930,7 @@ def prepare(cfg: TrialConfig) -> _Prepared:
         faulty = fault_mask(cfg, k_total + 1)
         fault = faulty.astype(np.int8) if faulty.any() else _NO_FAULT
     ip[I_STALE] = int(cfg.faults.target == "measurement")
+    ip[I_DCMD], ip[I_DMEAS] = pc.delay.command, pc.delay.measurement
     rb = c.robust
     ip[I_ROBUST] = v.robust_code
     fp[F_RSIGMA], fp[F_RNU], fp[F_RD0] = rb.sigma, rb.nu, rb.d0
