@@ -105,6 +105,11 @@ OPTIONS = {
     "delay_both_faults": {"plant": {"delay": {"command": 1, "measurement": 4},
                                     "noise": {"q_std": 1e-4, "dq_std": 1e-3}},
                           "faults": {"rate": 0.05, "hold_samples": 5}},
+    "velocity_difference": {"plant": {"velocity": {"estimate": "difference"},
+                                      "quantisation": {"q_step": 1e-4}}},
+    "velocity_filtered": {"plant": {"velocity": {"estimate": "difference", "cutoff": 80.0},
+                                    "noise": {"q_std": 1e-5}},
+                          "faults": {"rate": 0.05, "hold_samples": 3}},
 }  # fmt: skip
 
 

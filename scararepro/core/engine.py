@@ -68,6 +68,7 @@ from pydantic import BaseModel
 
 from scararepro.config import TrialConfig
 from scararepro.core import controllers as ctl
+from scararepro.core import hardware as hw
 from scararepro.core import saturation as satmod
 from scararepro.core.scenario import SimResult, fault_mask, plant_params, reference_arrays
 
@@ -107,7 +108,8 @@ F_RSIGMA = 37  # robust adaptation: sigma-modification leakage [1/s]
 F_RNU = 38  # robust adaptation: e-modification gain
 F_RD0 = 39  # robust adaptation: dead zone on max |r_i| [rad/s]
 F_RBOUND = 40  # robust adaptation: projection bound on ||W||_F
-NF = 41
+F_VBETA = 41  # velocity difference: low-pass gain hardware.lowpass_gain (1: unfiltered)
+NF = 42
 
 # Integer parameters (array ``ip``).
 I_K = 0  # K = round(T / Ts)
@@ -124,7 +126,8 @@ I_STALE = 10  # faults hold the measurement (1) or the command (0)
 I_ROBUST = 11  # robust adaptation: controllers.ROBUST_LAWS[...].engine_code (R_* below)
 I_DCMD = 12  # plant.delay.command [samples]
 I_DMEAS = 13  # plant.delay.measurement [samples]
-NI = 14
+I_VDIFF = 14  # plant.velocity.estimate: 0 measured, 1 difference
+NI = 15
 
 #: The kernel's observer branches; ``ControllerKind.engine_code`` names one of them.
 OBS_NONE, OBS_GRNN, OBS_MLP = 0, 1, 2
@@ -166,7 +169,7 @@ KNOWN_KEYS = frozenset(
         "plant.friction.coulomb_width", "plant.friction.viscous_scale", "plant.inertia_scale",
         "plant.link_lengths", "plant.noise.dq_std", "plant.noise.q_std", "plant.payload.change",
         "plant.payload.mass", "plant.quantisation.dq_step", "plant.quantisation.q_step",
-        "plant.u_max", "saturation.kind", "timing.T", "timing.Ts", "timing.seed",
+        "plant.u_max", "plant.velocity", "saturation.kind", "timing.T", "timing.Ts", "timing.seed",
         "timing.substeps", "trajectory.amplitude", "trajectory.centre", "trajectory.elbow",
         "trajectory.initial_error", "trajectory.initial_velocity_error",
         "trajectory.link_lengths", "trajectory.omega", "trajectory.phase",
@@ -183,7 +186,6 @@ REFERENCE_ONLY = frozenset(
         "plant.engine",
         "plant.friction.stick",
         "plant.actuator",
-        "plant.velocity",
         "plant.elasticity",
     }
 )
@@ -437,6 +439,15 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, s
     cline = np.zeros((n_dc, 2))
     i_dm = 0
     i_dc = 0
+    # velocity from the received angles (hardware.VelocityEstimator): started as if it had
+    # been running on the initial motion
+    vdiff = ip[I_VDIFF] == 1
+    vbeta = fp[F_VBETA]
+    vqp0 = q0 - ts * dq0
+    vqp1 = q1 - ts * dq1
+    vy0 = dq0
+    vy1 = dq1
+    vgap = 1
     for k in range(kk + 1):
         faulty = faults and fault[k] != 0
         # 0. what reaches the controller at k: the sensed state, n_dm samples late
@@ -464,6 +475,18 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, s
             if dq_step > 0.0:
                 dqm0 = np.rint(dqm0 / dq_step) * dq_step
                 dqm1 = np.rint(dqm1 / dq_step) * dq_step
+            if vdiff:  # the filtered backward difference over the gap since the last angle
+                x0 = (qm0 - vqp0) / (vgap * ts)
+                x1 = (qm1 - vqp1) / (vgap * ts)
+                vy0 = vy0 + vbeta * (x0 - vy0)
+                vy1 = vy1 + vbeta * (x1 - vy1)
+                vqp0 = qm0
+                vqp1 = qm1
+                vgap = 1
+                dqm0 = vy0
+                dqm1 = vy1
+        elif vdiff:  # no angle received at this sample
+            vgap += 1
         # 2. errors (eqs. 5-6)
         e0 = qm0 - qr[k, 0]
         e1 = qm1 - qr[k, 1]
@@ -931,6 +954,8 @@ def prepare(cfg: TrialConfig) -> _Prepared:
         fault = faulty.astype(np.int8) if faulty.any() else _NO_FAULT
     ip[I_STALE] = int(cfg.faults.target == "measurement")
     ip[I_DCMD], ip[I_DMEAS] = pc.delay.command, pc.delay.measurement
+    ip[I_VDIFF] = int(pc.velocity.estimate == "difference")
+    fp[F_VBETA] = hw.lowpass_gain(pc.velocity.cutoff, tm.Ts)
     rb = c.robust
     ip[I_ROBUST] = v.robust_code
     fp[F_RSIGMA], fp[F_RNU], fp[F_RD0] = rb.sigma, rb.nu, rb.d0
