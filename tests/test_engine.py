@@ -110,6 +110,12 @@ OPTIONS = {
     "velocity_filtered": {"plant": {"velocity": {"estimate": "difference", "cutoff": 80.0},
                                     "noise": {"q_std": 1e-5}},
                           "faults": {"rate": 0.05, "hold_samples": 3}},
+    "actuator_lag": {"plant": {"actuator": {"bandwidth": [20.0, 35.0]}}},
+    "actuator_rate": {"plant": {"actuator": {"rate_limit": 400.0}}},
+    "actuator_lag_and_rate": {
+        "plant": {"actuator": {"bandwidth": 30.0, "rate_limit": [300.0, 900.0]}},
+        "timing": {"substeps": 2}},
+    "actuator_one_joint": {"plant": {"actuator": {"bandwidth": [15.0, 1e9]}}},
 }  # fmt: skip
 
 

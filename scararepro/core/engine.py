@@ -109,7 +109,9 @@ F_RNU = 38  # robust adaptation: e-modification gain
 F_RD0 = 39  # robust adaptation: dead zone on max |r_i| [rad/s]
 F_RBOUND = 40  # robust adaptation: projection bound on ||W||_F
 F_VBETA = 41  # velocity difference: low-pass gain hardware.lowpass_gain (1: unfiltered)
-NF = 42
+F_WC = 42  # drive lag 2 pi f_c (2 slots) [rad/s] (inf: no lag)
+F_RATE = 44  # drive torque rate limit (2 slots) [1/s] (inf: none)
+NF = 46
 
 # Integer parameters (array ``ip``).
 I_K = 0  # K = round(T / Ts)
@@ -127,7 +129,8 @@ I_ROBUST = 11  # robust adaptation: controllers.ROBUST_LAWS[...].engine_code (R_
 I_DCMD = 12  # plant.delay.command [samples]
 I_DMEAS = 13  # plant.delay.measurement [samples]
 I_VDIFF = 14  # plant.velocity.estimate: 0 measured, 1 difference
-NI = 15
+I_DRIVE = 15  # plant.actuator on: the torque follows u through hardware.lag_torque
+NI = 16
 
 #: The kernel's observer branches; ``ControllerKind.engine_code`` names one of them.
 OBS_NONE, OBS_GRNN, OBS_MLP = 0, 1, 2
@@ -165,7 +168,8 @@ KNOWN_KEYS = frozenset(
         "controller.gains.xi", "controller.kind",
         "controller.law_form", "controller.loop", "controller.model_coriolis",
         "controller.robust",
-        "plant.coriolis", "plant.delay", "plant.dq_max", "plant.friction.coulomb_scale",
+        "plant.actuator", "plant.coriolis", "plant.delay", "plant.dq_max",
+        "plant.friction.coulomb_scale",
         "plant.friction.coulomb_width", "plant.friction.viscous_scale", "plant.inertia_scale",
         "plant.link_lengths", "plant.noise.dq_std", "plant.noise.q_std", "plant.payload.change",
         "plant.payload.mass", "plant.quantisation.dq_step", "plant.quantisation.q_step",
@@ -185,7 +189,6 @@ REFERENCE_ONLY = frozenset(
     {
         "plant.engine",
         "plant.friction.stick",
-        "plant.actuator",
         "plant.elasticity",
     }
 )
@@ -202,6 +205,10 @@ def known_keys() -> frozenset[str]:
 
 
 # ----------------------------------------------------------------------------- kernel
+#: The drive's torque inside a held sample: the reference's one definition, compiled.
+_lag_torque = njit(cache=True)(hw.lag_torque)
+
+
 @njit(cache=True)
 def _pw_block(a, lo, n):
     """numpy's pairwise-sum leaf for ``n <= 128`` (8 accumulators), exact order."""
@@ -448,6 +455,12 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, s
     vy0 = dq0
     vy1 = dq1
     vgap = 1
+    # the drive (hardware.Drive): torque at the start of the sample, zero at first
+    drive = ip[I_DRIVE] == 1
+    wc0, wc1 = fp[F_WC], fp[F_WC + 1]
+    rt0, rt1 = fp[F_RATE], fp[F_RATE + 1]
+    tau0 = 0.0
+    tau1 = 0.0
     for k in range(kk + 1):
         faulty = faults and fault[k] != 0
         # 0. what reaches the controller at k: the sensed state, n_dm samples late
@@ -677,23 +690,35 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, s
             i_dc = (i_dc + 1) % n_dc
             u0, u1 = ap0, ap1
         p = arm[1] if t[k] < t_change else arm[2]
-        for _ in range(sub):
-            k1v0, k1v1 = _fdyn(q0, q1, dq0, dq1, u0, u1, p)
+        ta0, ta1, tb0, tb1, tc0, tc1 = u0, u1, u0, u1, u0, u1  # torque at s0, s0 + h/2, s0 + h
+        for i in range(sub):
+            if drive:  # sim.rk4_drive: the drive's torque at each stage's time
+                s0 = i * h
+                ta0 = _lag_torque(tau0, u0, s0, wc0, rt0)
+                ta1 = _lag_torque(tau1, u1, s0, wc1, rt1)
+                tb0 = _lag_torque(tau0, u0, s0 + hq, wc0, rt0)
+                tb1 = _lag_torque(tau1, u1, s0 + hq, wc1, rt1)
+                tc0 = _lag_torque(tau0, u0, s0 + h, wc0, rt0)
+                tc1 = _lag_torque(tau1, u1, s0 + h, wc1, rt1)
+            k1v0, k1v1 = _fdyn(q0, q1, dq0, dq1, ta0, ta1, p)
             k2q0 = dq0 + hq * k1v0
             k2q1 = dq1 + hq * k1v1
-            k2v0, k2v1 = _fdyn(q0 + hq * dq0, q1 + hq * dq1, k2q0, k2q1, u0, u1, p)
+            k2v0, k2v1 = _fdyn(q0 + hq * dq0, q1 + hq * dq1, k2q0, k2q1, tb0, tb1, p)
             k3q0 = dq0 + hq * k2v0
             k3q1 = dq1 + hq * k2v1
-            k3v0, k3v1 = _fdyn(q0 + hq * k2q0, q1 + hq * k2q1, k3q0, k3q1, u0, u1, p)
+            k3v0, k3v1 = _fdyn(q0 + hq * k2q0, q1 + hq * k2q1, k3q0, k3q1, tb0, tb1, p)
             k4q0 = dq0 + h * k3v0
             k4q1 = dq1 + h * k3v1
-            k4v0, k4v1 = _fdyn(q0 + h * k3q0, q1 + h * k3q1, k4q0, k4q1, u0, u1, p)
+            k4v0, k4v1 = _fdyn(q0 + h * k3q0, q1 + h * k3q1, k4q0, k4q1, tc0, tc1, p)
             nq0 = q0 + h6 * (((dq0 + 2.0 * k2q0) + 2.0 * k3q0) + k4q0)
             nq1 = q1 + h6 * (((dq1 + 2.0 * k2q1) + 2.0 * k3q1) + k4q1)
             dq0 = dq0 + h6 * (((k1v0 + 2.0 * k2v0) + 2.0 * k3v0) + k4v0)
             dq1 = dq1 + h6 * (((k1v1 + 2.0 * k2v1) + 2.0 * k3v1) + k4v1)
             q0 = nq0
             q1 = nq1
+        if drive:  # Drive.end_sample
+            tau0 = _lag_torque(tau0, u0, ts, wc0, rt0)
+            tau1 = _lag_torque(tau1, u1, ts, wc1, rt1)
         if not (
             math.isfinite(q0) and math.isfinite(q1) and math.isfinite(dq0) and math.isfinite(dq1)
         ):
@@ -956,6 +981,10 @@ def prepare(cfg: TrialConfig) -> _Prepared:
     ip[I_DCMD], ip[I_DMEAS] = pc.delay.command, pc.delay.measurement
     ip[I_VDIFF] = int(pc.velocity.estimate == "difference")
     fp[F_VBETA] = hw.lowpass_gain(pc.velocity.cutoff, tm.Ts)
+    drv = hw.make_drive(pc.actuator)
+    ip[I_DRIVE] = int(not drv.ideal)
+    fp[F_WC : F_WC + 2] = drv.wc
+    fp[F_RATE : F_RATE + 2] = drv.rate
     rb = c.robust
     ip[I_ROBUST] = v.robust_code
     fp[F_RSIGMA], fp[F_RNU], fp[F_RD0] = rb.sigma, rb.nu, rb.d0
