@@ -116,6 +116,20 @@ OPTIONS = {
         "plant": {"actuator": {"bandwidth": 30.0, "rate_limit": [300.0, 900.0]}},
         "timing": {"substeps": 2}},
     "actuator_one_joint": {"plant": {"actuator": {"bandwidth": [15.0, 1e9]}}},
+    # damped enough that the MLP's loop stays well-conditioned (at damping [2, 1] it takes
+    # the loop fallback on ~1/3 of the samples and rounding decides which); a motor-side
+    # encoder with the default J_m = (0.05, 0.01) makes these gains diverge in ~15 samples
+    "elastic_link": {"plant": {"elasticity": {"stiffness": [3000.0, 1500.0],
+                                              "damping": [5.0, 2.0]}},
+                     "timing": {"substeps": 2}},
+    "elastic_motor": {"plant": {"elasticity": {"stiffness": [3000.0, 1500.0],
+                                               "damping": [5.0, 2.0], "motor_inertia": [0.5, 0.1],
+                                               "measure": "motor"}},
+                      "timing": {"substeps": 2}},
+    "elastic_lagged_drive": {"plant": {"elasticity": {"stiffness": [3000.0, 1500.0],
+                                                      "damping": [5.0, 2.0]},
+                                       "actuator": {"bandwidth": 40.0, "rate_limit": 500.0}},
+                             "timing": {"substeps": 2}},
 }  # fmt: skip
 
 
@@ -125,6 +139,44 @@ def test_every_option_matches_reference(option, kind):
     from conftest import deep_update
 
     assert_equivalent(cfg_of(**deep_update({"controller": {"kind": kind}}, OPTIONS[option])))
+
+
+#: Every hardware option the kernel implements at once, with noise and quantisation.
+HARDWARE_ALL = {
+    "plant": {
+        "delay": {"command": 2, "measurement": 1},
+        "velocity": {"estimate": "difference", "cutoff": 100.0},
+        "actuator": {"bandwidth": [40.0, 60.0], "rate_limit": 600.0},
+        # link side: with J_m = (0.5, 0.1) and the motor read (elastic_motor alone is fine)
+        # the MLP's loop turns ill-conditioned here and a 1e-16 change of the initial error
+        # moves u by ~700 in the reference itself
+        "elasticity": {"stiffness": [3000.0, 1500.0], "damping": [5.0, 2.0]},
+        "noise": {"q_std": 1e-5},
+        "quantisation": {"q_step": 1e-5},
+    },
+    "timing": {"substeps": 2, "seed": 11},
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("target", ["measurement", "command"])
+@pytest.mark.parametrize("kind", ["smc", "grnn", "mlp"])
+def test_all_hardware_options_with_faults_match_reference(kind, target):
+    from conftest import deep_update
+
+    faults = {"faults": {"rate": 0.05, "hold_samples": 4, "target": target}}
+    over = deep_update(deep_update(HARDWARE_ALL, faults), {"controller": {"kind": kind}})
+    ref, _ = assert_equivalent(cfg_of(**over))
+    assert ref.status == "ok"
+
+
+def test_elastic_step_limit_refused_as_by_reference():
+    """Too coarse an RK4 step for the joint mode: both loops raise the same ValueError."""
+    cfg = cfg_of(plant={"elasticity": {"stiffness": 1e5}})
+    with pytest.raises(ValueError, match="timing.substeps") as ref_err:
+        ref_simulate(cfg)
+    with pytest.raises(ValueError, match="timing.substeps") as fast_err:
+        engine.simulate(cfg)
+    assert str(fast_err.value) == str(ref_err.value)
 
 
 @pytest.mark.parametrize(

@@ -70,7 +70,13 @@ from scararepro.config import TrialConfig
 from scararepro.core import controllers as ctl
 from scararepro.core import hardware as hw
 from scararepro.core import saturation as satmod
-from scararepro.core.scenario import SimResult, fault_mask, plant_params, reference_arrays
+from scararepro.core.scenario import (
+    SimResult,
+    fault_mask,
+    plant_params,
+    plant_problem,
+    reference_arrays,
+)
 
 
 class EngineUnsupported(Exception):
@@ -111,7 +117,10 @@ F_RBOUND = 40  # robust adaptation: projection bound on ||W||_F
 F_VBETA = 41  # velocity difference: low-pass gain hardware.lowpass_gain (1: unfiltered)
 F_WC = 42  # drive lag 2 pi f_c (2 slots) [rad/s] (inf: no lag)
 F_RATE = 44  # drive torque rate limit (2 slots) [1/s] (inf: none)
-NF = 46
+F_EK = 46  # joint stiffness K (2 slots) (used when I_ELASTIC)
+F_ED = 48  # joint damping D (2 slots)
+F_EJM = 50  # motor inertia J_m (2 slots)
+NF = 52
 
 # Integer parameters (array ``ip``).
 I_K = 0  # K = round(T / Ts)
@@ -130,7 +139,8 @@ I_DCMD = 12  # plant.delay.command [samples]
 I_DMEAS = 13  # plant.delay.measurement [samples]
 I_VDIFF = 14  # plant.velocity.estimate: 0 measured, 1 difference
 I_DRIVE = 15  # plant.actuator on: the torque follows u through hardware.lag_torque
-NI = 16
+I_ELASTIC = 16  # plant.elasticity: 0 rigid, 1 two-mass joints read at the link, 2 at the motor
+NI = 17
 
 #: The kernel's observer branches; ``ControllerKind.engine_code`` names one of them.
 OBS_NONE, OBS_GRNN, OBS_MLP = 0, 1, 2
@@ -168,7 +178,7 @@ KNOWN_KEYS = frozenset(
         "controller.gains.xi", "controller.kind",
         "controller.law_form", "controller.loop", "controller.model_coriolis",
         "controller.robust",
-        "plant.actuator", "plant.coriolis", "plant.delay", "plant.dq_max",
+        "plant.actuator", "plant.coriolis", "plant.delay", "plant.dq_max", "plant.elasticity",
         "plant.friction.coulomb_scale",
         "plant.friction.coulomb_width", "plant.friction.viscous_scale", "plant.inertia_scale",
         "plant.link_lengths", "plant.noise.dq_std", "plant.noise.q_std", "plant.payload.change",
@@ -189,7 +199,6 @@ REFERENCE_ONLY = frozenset(
     {
         "plant.engine",
         "plant.friction.stick",
-        "plant.elasticity",
     }
 )
 
@@ -359,6 +368,31 @@ def _fdyn(q0, q1, dq0, dq1, u0, u1, p):
 
 
 @njit(cache=True)
+def _solve2(m00, m01, m10, m11, r0, r1):
+    """``M^-1 r`` for a 2x2 ``M`` as LAPACK's ``gesv`` (``np.linalg.solve``) forms it: LU
+    with partial pivoting, the multiplier by the pivot's reciprocal (equal to it to an ulp)."""
+    if abs(m10) > abs(m00):
+        m00, m01, m10, m11 = m10, m11, m00, m01
+        r0, r1 = r1, r0
+    lf = m10 * (1.0 / m00)
+    u11 = m11 - lf * m01
+    x1 = (r1 - lf * r0) / u11
+    return (r0 - m01 * x1) / m00, x1
+
+
+@njit(cache=True)
+def _erhs(q0, q1, dq0, dq1, th0, th1, dth0, dth1, tau0, tau1, p, ek, ed, jm):
+    """Accelerations ``(ddq, ddth)`` of the two-mass arm (hardware.elastic_rhs); ``ek``,
+    ``ed``, ``jm`` are the per-joint ``(K, D, J_m)`` pairs."""
+    s0 = ek[0] * (th0 - q0) + ed[0] * (dth0 - dq0)
+    s1 = ek[1] * (th1 - q1) + ed[1] * (dth1 - dq1)
+    m00, m01, m11 = _mass(q1, p)
+    n0, n1 = _bias(q1, dq0, dq1, p)
+    a0, a1 = _solve2(m00, m01, m01, m11, s0 - n0, s1 - n1)
+    return a0, a1, (tau0 - s0) / jm[0], (tau1 - s1) / jm[1]
+
+
+@njit(cache=True)
 def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, sat, asat, ser):
     """One trial; writes one row of ``ser`` (:data:`KERNEL_COLUMNS`) per sample.
 
@@ -433,6 +467,13 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, s
     qm0, qm1, dqm0, dqm1 = q0, q1, dq0, dq1
     us0 = 0.0
     us1 = 0.0
+    # two-mass joints (hardware.elastic_rhs): the motor side, the springs relaxed at first
+    elastic = ip[I_ELASTIC] > 0
+    at_motor = ip[I_ELASTIC] == 2
+    ek = fp[F_EK : F_EK + 2]
+    ed = fp[F_ED : F_ED + 2]
+    jm = fp[F_EJM : F_EJM + 2]
+    th0, th1, dth0, dth1 = q0, q1, dq0, dq1
     # transport delays (hardware.DelayLine): the sensor line holds the sensed state, filled
     # with the initial one; the command line holds what the controller sent, zeros first
     n_dm = ip[I_DMEAS]
@@ -465,6 +506,8 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, s
         faulty = faults and fault[k] != 0
         # 0. what reaches the controller at k: the sensed state, n_dm samples late
         sq0, sq1, sdq0, sdq1 = q0, q1, dq0, dq1
+        if at_motor:  # the encoder reads the motor
+            sq0, sq1, sdq0, sdq1 = th0, th1, dth0, dth1
         if n_dm > 0:
             o0, o1, o2, o3 = sline[i_dm, 0], sline[i_dm, 1], sline[i_dm, 2], sline[i_dm, 3]
             sline[i_dm, 0] = sq0
@@ -700,6 +743,44 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, s
                 tb1 = _lag_torque(tau1, u1, s0 + hq, wc1, rt1)
                 tc0 = _lag_torque(tau0, u0, s0 + h, wc0, rt0)
                 tc1 = _lag_torque(tau1, u1, s0 + h, wc1, rt1)
+            if elastic:  # hardware.rk4_elastic, the 8 states in the same order
+                a10, a11, b10, b11 = _erhs(
+                    q0, q1, dq0, dq1, th0, th1, dth0, dth1, ta0, ta1, p, ek, ed, jm
+                )
+                k2q0 = dq0 + hq * a10
+                k2q1 = dq1 + hq * a11
+                k2t0 = dth0 + hq * b10
+                k2t1 = dth1 + hq * b11
+                a20, a21, b20, b21 = _erhs(
+                    q0 + hq * dq0, q1 + hq * dq1, k2q0, k2q1,
+                    th0 + hq * dth0, th1 + hq * dth1, k2t0, k2t1, tb0, tb1, p, ek, ed, jm,
+                )  # fmt: skip
+                k3q0 = dq0 + hq * a20
+                k3q1 = dq1 + hq * a21
+                k3t0 = dth0 + hq * b20
+                k3t1 = dth1 + hq * b21
+                a30, a31, b30, b31 = _erhs(
+                    q0 + hq * k2q0, q1 + hq * k2q1, k3q0, k3q1,
+                    th0 + hq * k2t0, th1 + hq * k2t1, k3t0, k3t1, tb0, tb1, p, ek, ed, jm,
+                )  # fmt: skip
+                k4q0 = dq0 + h * a30
+                k4q1 = dq1 + h * a31
+                k4t0 = dth0 + h * b30
+                k4t1 = dth1 + h * b31
+                a40, a41, b40, b41 = _erhs(
+                    q0 + h * k3q0, q1 + h * k3q1, k4q0, k4q1,
+                    th0 + h * k3t0, th1 + h * k3t1, k4t0, k4t1, tc0, tc1, p, ek, ed, jm,
+                )  # fmt: skip
+                nq0 = q0 + h6 * (((dq0 + 2.0 * k2q0) + 2.0 * k3q0) + k4q0)
+                nq1 = q1 + h6 * (((dq1 + 2.0 * k2q1) + 2.0 * k3q1) + k4q1)
+                dq0 = dq0 + h6 * (((a10 + 2.0 * a20) + 2.0 * a30) + a40)
+                dq1 = dq1 + h6 * (((a11 + 2.0 * a21) + 2.0 * a31) + a41)
+                nt0 = th0 + h6 * (((dth0 + 2.0 * k2t0) + 2.0 * k3t0) + k4t0)
+                nt1 = th1 + h6 * (((dth1 + 2.0 * k2t1) + 2.0 * k3t1) + k4t1)
+                dth0 = dth0 + h6 * (((b10 + 2.0 * b20) + 2.0 * b30) + b40)
+                dth1 = dth1 + h6 * (((b11 + 2.0 * b21) + 2.0 * b31) + b41)
+                q0, q1, th0, th1 = nq0, nq1, nt0, nt1
+                continue
             k1v0, k1v1 = _fdyn(q0, q1, dq0, dq1, ta0, ta1, p)
             k2q0 = dq0 + hq * k1v0
             k2q1 = dq1 + hq * k1v1
@@ -942,6 +1023,9 @@ def prepare(cfg: TrialConfig) -> _Prepared:
     Raises :class:`EngineUnsupported` via :func:`check_supported`.
     """
     v = check_supported(cfg)
+    why = plant_problem(cfg)
+    if why:  # as the reference loop
+        raise ValueError(why)
     c, tm, pc = cfg.controller, cfg.timing, cfg.plant
     t, q_ref, dq_ref, ddq_ref, lo, hi = reference_arrays(cfg)
     k_total = len(t) - 1
@@ -983,6 +1067,12 @@ def prepare(cfg: TrialConfig) -> _Prepared:
     fp[F_VBETA] = hw.lowpass_gain(pc.velocity.cutoff, tm.Ts)
     drv = hw.make_drive(pc.actuator)
     ip[I_DRIVE] = int(not drv.ideal)
+    el = pc.elasticity
+    if not el.is_off():
+        ip[I_ELASTIC] = 2 if el.measure == "motor" else 1
+        fp[F_EK : F_EK + 2] = el.stiffness
+        fp[F_ED : F_ED + 2] = el.damping
+        fp[F_EJM : F_EJM + 2] = el.motor_inertia
     fp[F_WC : F_WC + 2] = drv.wc
     fp[F_RATE : F_RATE + 2] = drv.rate
     rb = c.robust
