@@ -21,6 +21,7 @@ solved with ``rho = I2 / (m2 lc2^2) = min(1, delta d / (2 b^2))``, ``delta = a -
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -225,6 +226,9 @@ class MujocoArm:
         )  # fmt: skip
         self.model = mj.MjModel.from_xml_string(self.xml)
         self.data = mj.MjData(self.model)
+        # views into data (valid for its lifetime) and the step function, for a cheap step()
+        self._ctrl, self._qpos, self._qvel = self.data.ctrl, self.data.qpos, self.data.qvel
+        self._mj_step = mj.mj_step
         self._scratch = mj.MjData(self.model)
         self.params = p
         fl = _dry_friction(p, frictionloss)
@@ -250,13 +254,15 @@ class MujocoArm:
 
     def step(self, u, n: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """``n`` RK4 steps of ``h`` with ``ctrl = u`` held; returns the new ``(q, dq)``."""
-        u = np.asarray(u, dtype=float)
-        if not np.all(np.isfinite(u)):
+        u0, u1 = float(u[0]), float(u[1])
+        if not (math.isfinite(u0) and math.isfinite(u1)):
             # MuJoCo would silently zero a bad ctrl; the loop treats it as a divergence
-            raise ValueError(f"control u = {u} is not finite")
-        self.data.ctrl[:] = u
-        self._mj.mj_step(self.model, self.data, int(n))
-        return self.state()
+            raise ValueError(f"control u = ({u0}, {u1}) is not finite")
+        ctrl = self._ctrl
+        ctrl[0] = u0
+        ctrl[1] = u1
+        self._mj_step(self.model, self.data, n)
+        return self._qpos.copy(), self._qvel.copy()
 
     # ------------------------------------------------------------------ parameters
     def set_params(self, p: ArmParams) -> None:
