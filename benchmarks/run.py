@@ -19,9 +19,18 @@ change at 25 s, tanh-smoothed Coulomb friction. Implementations:
 * ``python-control nlsys``: a discrete-time ``control.nlsys`` whose update function is
   one controller + RK4 sample, run by ``control.input_output_response`` on T = 1 s.
 
+A second case, ``plant`` (:func:`plant_benchmark`), times the true plant alone over a 50 s
+trial of ``configs/paper/exp2-saturations.yaml``'s ``sat`` trial (Coulomb off, which MuJoCo
+cannot represent as a tanh): the 50 000 commands ``u`` recorded from that closed loop are
+replayed, one sample = one RK4 step, on the MuJoCo plant (:class:`MujocoArm`, ``step`` per
+sample as a loop would call it), on the reference ``sim.rk4_step`` and on the numba
+engine's RK4 (``engine._fdyn`` in a compiled loop); the three alternate repeat by repeat and
+report seconds per 50 s trial and the ratio to the fastest; their final states are checked
+against each other. ``python benchmarks/run.py --plant`` runs only this case.
+
 Every time is the median of several repeats. Writes ``benchmarks/results.json``:
 ``{"machine": ..., "compile": ..., "checks": ..., "results": [{name, us_per_step,
-trial_steps_per_s, ratio_to_fastest}, ...]}``.
+trial_steps_per_s, ratio_to_fastest}, ...], "plant": {...}}``.
 """
 
 from __future__ import annotations
@@ -49,6 +58,10 @@ POOL_TRIALS = 16  # trials in the sweep-shaped benchmark
 T_REFERENCE = 2.0  # [s] simulated by the reference loop
 T_CONTROL = 1.0  # [s] simulated by python-control
 REPEATS_FAST = 9  # repeats of the 50 s kernel and C runs (medians)
+PLANT_CONFIG = ROOT / "configs/paper/exp2-saturations.yaml"
+PLANT_TRIAL = "sat"
+PLANT_OVERRIDES = ["plant.friction.coulomb_scale=0"]
+REPEATS_PLANT = 5  # repeats of each 50 s plant replay (medians)
 
 
 def median_time(fn, repeats: int) -> float:
@@ -252,6 +265,137 @@ def run_control(cfg) -> float:
     return iae(t, np.degrees(e))
 
 
+# ---------------------------------------------------------------------------- plant
+def _numba_plant():
+    from numba import njit
+
+    from scararepro.core.engine import _fdyn
+
+    @njit(cache=False)
+    def replay(q, dq, u, arm, t, t_change, h):
+        """The engine's RK4 of one sample per ``u`` row (engine._run's step 5)."""
+        q0, q1, dq0, dq1 = q[0], q[1], dq[0], dq[1]
+        h6, hq = h / 6.0, 0.5 * h
+        for k in range(u.shape[0]):
+            u0, u1 = u[k, 0], u[k, 1]
+            p = arm[0] if t[k] < t_change else arm[1]
+            k1v0, k1v1 = _fdyn(q0, q1, dq0, dq1, u0, u1, p)
+            k2q0 = dq0 + hq * k1v0
+            k2q1 = dq1 + hq * k1v1
+            k2v0, k2v1 = _fdyn(q0 + hq * dq0, q1 + hq * dq1, k2q0, k2q1, u0, u1, p)
+            k3q0 = dq0 + hq * k2v0
+            k3q1 = dq1 + hq * k2v1
+            k3v0, k3v1 = _fdyn(q0 + hq * k2q0, q1 + hq * k2q1, k3q0, k3q1, u0, u1, p)
+            k4q0 = dq0 + h * k3v0
+            k4q1 = dq1 + h * k3v1
+            k4v0, k4v1 = _fdyn(q0 + h * k3q0, q1 + h * k3q1, k4q0, k4q1, u0, u1, p)
+            nq0 = q0 + h6 * (((dq0 + 2.0 * k2q0) + 2.0 * k3q0) + k4q0)
+            nq1 = q1 + h6 * (((dq1 + 2.0 * k2q1) + 2.0 * k3q1) + k4q1)
+            dq0 = dq0 + h6 * (((k1v0 + 2.0 * k2v0) + 2.0 * k3v0) + k4v0)
+            dq1 = dq1 + h6 * (((k1v1 + 2.0 * k2v1) + 2.0 * k3v1) + k4v1)
+            q0 = nq0
+            q1 = nq1
+        return np.array([q0, q1, dq0, dq1])
+
+    return replay
+
+
+def plant_benchmark() -> dict | None:
+    """Seconds per 50 s trial of plant stepping: MuJoCo, reference rk4_step, numba RK4."""
+    try:
+        import mujoco
+    except ImportError:
+        print("mujoco not installed (pip install '.[mujoco]'): plant case skipped")
+        return None
+    from scararepro.config import load_experiment
+    from scararepro.core import engine, sim
+    from scararepro.core.engine import ARM_FIELDS
+    from scararepro.core.mujoco_plant import MujocoArm
+    from scararepro.core.scenario import plant_params
+
+    exp = load_experiment(PLANT_CONFIG, PLANT_OVERRIDES)
+    cfg = next(c for c in exp.trials if c.name == PLANT_TRIAL)
+    ts, k_total = cfg.timing.Ts, round(cfg.timing.T / cfg.timing.Ts)
+    assert cfg.timing.substeps == 1
+    res = engine.simulate(cfg)
+    u = np.ascontiguousarray(res.u[:k_total])
+    t = res.t[:k_total]
+    q0, dq0 = res.q[0].copy(), res.dq[0].copy()
+    pay = cfg.plant.payload
+    p_before = plant_params(cfg, pay.mass)
+    p_after = plant_params(cfg, pay.change.mass) if pay.change is not None else p_before
+    t_change = pay.change.time if pay.change is not None else np.inf
+    links = cfg.plant.link_lengths
+
+    def run_mujoco():
+        arm = MujocoArm(p_before, links, ts)
+        arm.reset(q0, dq0)
+        step, changed = arm.step, False
+        for k in range(k_total):
+            if not changed and t[k] >= t_change:
+                arm.set_params(p_after)
+                changed = True
+            q, dq = step(u[k], 1)
+        return np.concatenate([q, dq])
+
+    def run_reference():
+        q, dq = q0, dq0
+        for k in range(k_total):
+            q, dq = sim.rk4_step(q, dq, u[k], p_before if t[k] < t_change else p_after, ts)
+        return np.concatenate([q, dq])
+
+    replay = _numba_plant()
+    arm_rows = np.array([[float(getattr(p, f)) for f in ARM_FIELDS] for p in (p_before, p_after)])
+
+    def run_numba():
+        return replay(q0, dq0, u, arm_rows, t, t_change, ts)
+
+    run_numba()  # compile
+    names = {
+        "mujoco": f"MuJoCo {mujoco.__version__} RK4 (MujocoArm.step per sample)",
+        "reference": "reference sim.rk4_step (numpy per step)",
+        "numba": "numba engine RK4 (engine._fdyn, compiled loop)",
+    }
+    fns = {"mujoco": run_mujoco, "reference": run_reference, "numba": run_numba}
+    times: dict[str, list[float]] = {k: [] for k in fns}
+    finals: dict[str, np.ndarray] = {}
+    for _ in range(REPEATS_PLANT):  # alternate, so that load hits them alike
+        for key, fn in fns.items():
+            t0 = time.perf_counter()
+            finals[key] = fn()
+            times[key].append(time.perf_counter() - t0)
+    med = {k: statistics.median(v) for k, v in times.items()}
+    fastest = min(med.values())
+    ref = finals["reference"]
+    out = {
+        "loop": f"{PLANT_CONFIG.relative_to(ROOT)}:{PLANT_TRIAL} {' '.join(PLANT_OVERRIDES)}, "
+        f"u replayed from the closed loop, T={cfg.timing.T:g} s, Ts={ts:g} s, 1 RK4 step/sample",
+        "results": [
+            {
+                "name": names[k],
+                "s_per_50s_trial": round(med[k] * 50.0 / cfg.timing.T, 4),
+                "us_per_step": round(med[k] / k_total * 1e6, 3),
+                "ratio_to_fastest": round(med[k] / fastest, 2),
+            }
+            for k in fns
+        ],
+        "final_state_rel_diff_to_reference": {
+            k: float(np.max(np.abs(finals[k] - ref)) / np.max(np.abs(ref)))
+            for k in ("mujoco", "numba")
+        },
+    }
+    w = max(len(n) for n in names.values())
+    print(f"\nplant stepping, {out['loop']}")
+    print(f"{'plant':<{w}}  {'s / 50 s':>9}  {'us/step':>9}  {'x fastest':>9}")
+    for r in out["results"]:
+        print(
+            f"{r['name']:<{w}}  {r['s_per_50s_trial']:>9.3f}  {r['us_per_step']:>9.3f}  "
+            f"{r['ratio_to_fastest']:>9.2f}"
+        )
+    print(f"final states against the reference: {out['final_state_rel_diff_to_reference']}")
+    return out
+
+
 # ---------------------------------------------------------------------------- main
 def main() -> int:
     import warnings
@@ -394,6 +538,7 @@ def main() -> int:
         checks["engine_simulate_end_to_end_over_C"] = round(ts_ / k_total / c_row, 3)
     checks["prepare_ms_cold_reference"] = round(t_prep_cold * 1e3, 3)
     checks["prepare_ms_warm"] = round(t_prep * 1e3, 3)
+    plant = plant_benchmark()
     doc = {
         "loop": f"{CONFIG.relative_to(ROOT)}:{TRIAL}, T=50 s, Ts=1 ms, 1 RK4 step/sample, "
         "GRNN (3,3,2,2)=36 + chi (3,3)=9 neurons, sin(atan)",
@@ -401,6 +546,7 @@ def main() -> int:
         "compile": comp,
         "checks": checks,
         "results": results,
+        "plant": plant,
     }
     (HERE / "results.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
 
@@ -417,4 +563,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
+    if sys.argv[1:] == ["--plant"]:
+        sys.exit(0 if plant_benchmark() is not None else 1)
     sys.exit(main())
