@@ -115,19 +115,21 @@ OPTIONS = {
     "actuator_lag_and_rate": {
         "plant": {"actuator": {"bandwidth": 30.0, "rate_limit": [300.0, 900.0]}},
         "timing": {"substeps": 2}},
-    "actuator_one_joint": {"plant": {"actuator": {"bandwidth": [15.0, 1e9]}}},
+    "actuator_one_joint": {"plant": {"actuator": {"bandwidth": [15.0, 300.0]}}},
     # damped enough that the MLP's loop stays well-conditioned (at damping [2, 1] it takes
     # the loop fallback on ~1/3 of the samples and rounding decides which); a motor-side
-    # encoder with the default J_m = (0.05, 0.01) makes these gains diverge in ~15 samples
+    # encoder with J_m = (0.05, 0.01) makes these gains diverge in ~15 samples
     "elastic_link": {"plant": {"elasticity": {"stiffness": [3000.0, 1500.0],
-                                              "damping": [5.0, 2.0]}},
+                                              "damping": [5.0, 2.0], "measure": "link",
+                                              "motor_inertia": [0.05, 0.01]}},
                      "timing": {"substeps": 2}},
     "elastic_motor": {"plant": {"elasticity": {"stiffness": [3000.0, 1500.0],
                                                "damping": [5.0, 2.0], "motor_inertia": [0.5, 0.1],
                                                "measure": "motor"}},
                       "timing": {"substeps": 2}},
     "elastic_lagged_drive": {"plant": {"elasticity": {"stiffness": [3000.0, 1500.0],
-                                                      "damping": [5.0, 2.0]},
+                                                      "damping": [5.0, 2.0], "measure": "link",
+                                                      "motor_inertia": [0.05, 0.01]},
                                        "actuator": {"bandwidth": 40.0, "rate_limit": 500.0}},
                              "timing": {"substeps": 2}},
 }  # fmt: skip
@@ -150,7 +152,8 @@ HARDWARE_ALL = {
         # link side: with J_m = (0.5, 0.1) and the motor read (elastic_motor alone is fine)
         # the MLP's loop turns ill-conditioned here and a 1e-16 change of the initial error
         # moves u by ~700 in the reference itself
-        "elasticity": {"stiffness": [3000.0, 1500.0], "damping": [5.0, 2.0]},
+        "elasticity": {"stiffness": [3000.0, 1500.0], "damping": [5.0, 2.0],
+                       "motor_inertia": [0.05, 0.01], "measure": "link"},
         "noise": {"q_std": 1e-5},
         "quantisation": {"q_step": 1e-5},
     },

@@ -230,3 +230,49 @@ def test_the_core_imports_without_mujoco():
         "assert 'mujoco' not in sys.modules"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
+
+# ----------------------------------------------------------------- through scararepro's loop
+def _exp2(*sets):
+    return load_experiment(
+        ROOT / "configs/paper/exp2-saturations.yaml", ["timing.T=2", *sets]
+    ).trials[0]
+
+
+def test_plant_engine_mujoco_runs_the_same_closed_loop_as_the_analytic_plant():
+    """``plant.engine: mujoco`` through sim.simulate, Coulomb off: the same IAE to rounding,
+    also with the actuator lag (MuJoCo's filter actuator, RK4-integrated, against our exact
+    lag: 1e-8 relative measured)."""
+    for extra, tol in (((), 1e-12), (("plant.actuator.bandwidth=100", "timing.substeps=2"), 1e-6)):
+        iae = {}
+        for eng in ("analytic", "mujoco"):
+            r = sim.simulate(_exp2("plant.friction.coulomb_scale=0", f"plant.engine={eng}", *extra))
+            iae[eng] = np.sum(np.abs(r.e), axis=0)
+        np.testing.assert_allclose(iae["mujoco"], iae["analytic"], rtol=tol)
+
+
+def test_stick_slip_friction_agrees_with_mujoco_frictionloss():
+    """Two independent treatments of dry Coulomb friction: our event-located stick-slip
+    (friction.stick, static_scale 1) and MuJoCo's frictionloss constraint agree on the
+    closed loop's IAE to 7e-5 relative (measured; bound 1e-3), while the plain sign law
+    under RK4 without events is 0.8 % away (docs/model.md 2.3a)."""
+    stick = sim.simulate(_exp2("plant.friction.stick.static_scale=1"))
+    mj = sim.simulate(_exp2("plant.friction.coulomb_width=0", "plant.engine=mujoco"))
+    sign = sim.simulate(_exp2("plant.friction.coulomb_width=0"))
+    i_stick, i_mj, i_sign = (np.sum(np.abs(r.e), axis=0) for r in (stick, mj, sign))
+    np.testing.assert_allclose(i_stick, i_mj, rtol=1e-3)
+    assert np.max(np.abs(i_sign / i_mj - 1)) > 3e-3
+
+
+def test_plant_engine_mujoco_refuses_what_it_cannot_represent():
+    from scararepro.core.scenario import plant_problem
+
+    assert "coulomb_width" in plant_problem(_exp2("plant.engine=mujoco"))
+    assert "printed" in plant_problem(_exp2("plant.engine=mujoco", "plant.coriolis=printed"))
+    assert "elasticity" in plant_problem(
+        _exp2(
+            "plant.engine=mujoco",
+            "plant.friction.coulomb_scale=0",
+            "plant.elasticity.stiffness=1e3",
+        )
+    )

@@ -112,7 +112,8 @@ def plant_problem(cfg: TrialConfig) -> str | None:
             need = math.ceil(wc * cfg.timing.Ts / 2.0)
             return (
                 f"plant.actuator.bandwidth: a {max(bw):g} Hz lag needs an RK4 step below "
-                f"{2.0 / wc:.3g} s, Ts/substeps is {h:.3g} s; set timing.substeps to at least {need}"
+                f"{2.0 / wc:.3g} s, Ts/substeps is {h:.3g} s; "
+                f"set timing.substeps to at least {need}"
             )
     if pc.engine == "mujoco":
         why = None
