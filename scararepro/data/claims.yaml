@@ -35,14 +35,25 @@ claims:
     where: "Section 4.3 (Results), last paragraph"
     text: "The good results obtained, despite the nonlinearities and uncertainties of the model, together with the variations in the dynamics of the robot, show the level of robustness of the proposed GRNN-SMC controller."
     rule: >-
-      At the payload step of the paper scenario (Experiment 1, plant.payload.change), with
-      the error norm ||e||: the level before the change is max ||e|| over the `window`
-      before it; the peak is max ||e|| over the `window` after it, relative to that level;
-      the recovery time is the last time after the change at which ||e|| exceeds
-      (1 + `tolerance`) times the level, minus the change time (0 when it never does).
-      Checks: (a) GRNN-SMC recovers within `max_recovery`; (b) GRNN-SMC recovers no later
-      than the non-adaptive SMC; (c) GRNN-SMC's relative peak is no larger than the
-      non-adaptive SMC's.
+      At a payload step (plant.payload.change), with the error norm ||e||: the level before
+      the change is max ||e|| over the `window` before it; the peak is max ||e|| over the
+      `window` after it, relative to that level; the recovery time is the last time after
+      the change at which ||e|| exceeds (1 + `tolerance`) times the level, minus the change
+      time (0 when it never does; a diverged trial never recovers). Paper scenario
+      (Experiment 1, its stored series): (a) GRNN-SMC recovers within `max_recovery`;
+      (b) GRNN-SMC recovers no later than the non-adaptive SMC; (c) GRNN-SMC's relative
+      peak is no larger than the non-adaptive SMC's. Payload study `study-payload-change`
+      (configs/studies/payload-change.yaml: random new mass and time, the three controllers
+      on the same draws and seeds), from the per-trial envelope of ||e|| that each trial
+      with a payload step stores (max ||e|| per 0.1 s bin from the change time,
+      scararepro.results.records.payload_step; recovery times are resolved to 0.1 s, read
+      at the end of the last bin above the band), over the judged draws, those whose
+      change time leaves `settle` + `window` before it and `window` after it before T,
+      paired on draw and replicate: (d) GRNN-SMC recovers within `max_recovery` in at
+      least `min_share` of the judged trials; (e) GRNN-SMC's median recovery time is no
+      larger than the non-adaptive SMC's; (f) GRNN-SMC's median relative peak is no
+      larger than the non-adaptive SMC's. A check whose runs are absent fails as "not in
+      our results".
     thresholds:
       window:
         value: 10.0
@@ -56,6 +67,14 @@ claims:
         value: 10.0
         unit: s
         reason: "'robust' read as: back to the level before the change within one reference period"
+      settle:
+        value: 10.0
+        unit: s
+        reason: "one reference period after the start, so that the start-up transient of the initial error (configs/paper, trajectory.initial_error) does not set the level before the change; the paper scenario's step at 25 s meets it"
+      min_share:
+        value: 0.9
+        unit: "1"
+        reason: "the claim is about robustness to the variations, so it should hold for nearly every drawn mass and time; one judged trial in ten may miss (the study draws new masses up to 3 kg, six times the scenario's 0.5 kg)"
   - id: observer-structure
     where: "Section 4.3 (Results), last paragraph"
     text: "Another interesting observation is that the selection of the neural net structure of the estimator can improve the accuracy of the proposed control."
