@@ -112,27 +112,98 @@ def step_series(bump: float, length: float, t_change: float = 25.0) -> pd.DataFr
     return pd.DataFrame({"t": t, "e1": e, "e2": 0.0 * t})
 
 
+def study_table(bumps: dict[str, tuple[float, float]], times=(22.0, 30.0, 38.0, 8.0, 44.0)):
+    """A payload-study table: per draw (change time) x 2 seeds, each controller's envelope of
+    ||e|| from :func:`step_series` with ``bumps[variant] = (height, length)``; the draws at 8
+    and 44 s leave too little time before or after the change and are not judged."""
+    import json
+
+    from scararepro.results.records import payload_step
+
+    rows = []
+    for tc in times:
+        for seed in (0, 1):
+            for variant, (bump, length) in bumps.items():
+                s = step_series(bump, length, tc)
+                e = np.stack([s["e1"], s["e2"]], 1)
+                rows.append({"variant": variant, "seed": seed, "status": "ok", "T": 50.0,
+                             "plant.payload.change.time": tc,
+                             "payload_step": json.dumps(payload_step(s["t"], e, tc))})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+PAYLOAD_SWEPT = ["plant.payload.change.time"]
+
+
 def test_robustness_rule_and_its_flips():
     e = entry("robustness-payload")
     th = claims.threshold_values(e)
-    ok = {"grnn_smc": step_series(2.0, 2.0), "nonadaptive_smc": step_series(3.0, 8.0)}
+    bumps = {"grnn_smc": (2.0, 2.0), "nonadaptive_smc": (3.0, 8.0)}
+    ok = {k: step_series(*b) for k, b in bumps.items()}
+    study = study_table(bumps)
+    v = claims.verdict_robustness(ok, 25.0, e, study, PAYLOAD_SWEPT)
+    assert v.verdict == claims.REPRODUCED and not v.note and len(v.checks) == 6
+    assert ("paper scenario, grnn_smc: recovery time [s]", "1.99") in v.numbers
+    # the envelope resolves the same 2 s bump to the end of its last 0.1 s bin
+    assert "median recovery time grnn_smc 2 s <= nonadaptive_smc 8 s" in v.checks[4].text
+    assert "in 100% of 6 judged trials" in v.checks[3].text  # draws at 8 s and 44 s left out
+    # without the study, its checks fail as not run: partly reproduced at best
     v = claims.verdict_robustness(ok, 25.0, e)
-    assert v.verdict == claims.REPRODUCED and not v.note
-    assert ("grnn_smc: recovery time [s]", "1.99") in v.numbers
+    assert v.verdict == claims.PARTLY and "not in our results" in v.checks[-1].text
     # GRNN-SMC stays above the band longer than max_recovery, and longer than the SMC
-    slow = {**ok, "grnn_smc": step_series(2.0, th["max_recovery"] + 5.0)}
-    v = claims.verdict_robustness(slow, 25.0, e)
-    assert v.verdict == claims.PARTLY and [c.passed for c in v.checks] == [False, False, True]
-    worse = {**slow, "grnn_smc": step_series(4.0, th["max_recovery"] + 5.0)}
-    assert claims.verdict_robustness(worse, 25.0, e).verdict == claims.NOT_REPRODUCED
+    slow_b = {**bumps, "grnn_smc": (2.0, th["max_recovery"] + 5.0)}
+    slow = {k: step_series(*b, t_change=25.0) for k, b in slow_b.items()}
+    v = claims.verdict_robustness(slow, 25.0, e, study_table(slow_b, (22.0, 30.0)), PAYLOAD_SWEPT)
+    assert v.verdict == claims.PARTLY
+    assert [c.passed for c in v.checks] == [False, False, True, False, False, True]
+    worse_b = {**slow_b, "grnn_smc": (4.0, th["max_recovery"] + 5.0)}
+    worse = {k: step_series(*b) for k, b in worse_b.items()}
+    got = claims.verdict_robustness(worse, 25.0, e, study_table(worse_b, (22.0,)), PAYLOAD_SWEPT)
+    assert got.verdict == claims.NOT_REPRODUCED
     # a bump inside the tolerance band is no excursion: recovery 0, said in the note
     flat = {k: step_series(1.0 + th["tolerance"] / 2, 5.0) for k in ok}
-    v = claims.verdict_robustness(flat, 25.0, e)
+    v = claims.verdict_robustness(flat, 25.0, e, study, PAYLOAD_SWEPT)
     assert v.verdict == claims.REPRODUCED and "without a recovery" in v.note
     assert claims.verdict_robustness(ok, None, e).verdict == claims.NOT_ASSESSED
     assert claims.verdict_robustness({"grnn_smc": ok["grnn_smc"]}, 25.0, e).verdict == (
         claims.NOT_ASSESSED
     )
+    # only the study: its three checks decide, the paper scenario's fails as not run
+    v = claims.verdict_robustness({}, None, e, study, PAYLOAD_SWEPT)
+    assert v.verdict == claims.PARTLY and [c.passed for c in v.checks] == [False, True, True, True]
+
+
+def test_robustness_min_share_is_applied_as_written():
+    """Check (d): the share of judged GRNN-SMC trials back within max_recovery, against
+    min_share: 2 of 3 judged draws recover (67 %), so it passes exactly when min_share <= 2/3."""
+    e = entry("robustness-payload")
+    th = claims.threshold_values(e)
+    fast, slow = (2.0, 2.0), (2.0, th["max_recovery"] + 3.0)
+    parts = [study_table({"grnn_smc": b, "nonadaptive_smc": (3.0, 30.0)}, (tc,))
+             for b, tc in ((fast, 22.0), (fast, 30.0), (slow, 26.0))]  # fmt: skip
+    df = pd.concat(parts, ignore_index=True)
+    v = claims.verdict_robustness({}, None, e, df, PAYLOAD_SWEPT)
+    share_check = v.checks[1]
+    assert "67% of 6 judged trials" in share_check.text
+    assert share_check.passed is (2 / 3 >= th["min_share"])
+    for share, passed in ((0.6, True), (0.7, False)):
+        e2 = {**e, "thresholds": {**e["thresholds"], "min_share": {"value": share}}}
+        assert claims.verdict_robustness({}, None, e2, df, PAYLOAD_SWEPT).checks[1].passed is passed
+
+
+def test_envelope_recovery_matches_the_series_rule():
+    from scararepro.results.records import payload_step
+
+    s = step_series(2.5, 3.33, 25.0)
+    e = np.stack([s["e1"], s["e2"]], 1)
+    env = payload_step(s["t"].to_numpy(), e, 25.0)
+    lev, pk, rec = claims.payload_recovery(s, 25.0, 10.0, 0.2)
+    lev2, pk2, rec2 = claims.envelope_recovery(env, 10.0, 0.2)
+    assert (lev2, pk2) == (lev, pk)
+    assert rec <= rec2 <= rec + env["bin_s"] + 1e-12
+    with pytest.raises(ValueError, match="whole number"):
+        claims.envelope_recovery(env, 10.05, 0.2)
+    assert math.isnan(claims.envelope_recovery(env, 30.0, 0.2)[0])  # 25 s before: too short
 
 
 def test_payload_recovery_never_back_is_inf():

@@ -683,6 +683,7 @@ CLAIM_SWEEPS = {
     "saturations": "study-saturations",
     "structure": "study-observer-structure",
     "exact": "study-exact-model",
+    "payload": "study-payload-change",
 }
 
 
@@ -743,7 +744,9 @@ def more_verdicts(runs_dir: Path, e1: ExperimentData | None) -> list[claims.Verd
                                                   _gains(exact_cfg)))  # fmt: skip
         elif cid == "robustness-payload":
             tc = _config_value(cfg1, "plant.payload.change.time")
-            out.append(claims.verdict_robustness(series, None if tc is None else float(tc), entry))
+            df, sw, name = table("payload")
+            out.append(claims.verdict_robustness(series, None if tc is None else float(tc),
+                                                 entry, df, sw, name))  # fmt: skip
         elif cid == "observer-structure":
             df, sw, name = table("structure")
             out.append(claims.verdict_observer_structure(df, sw, entry, name))

@@ -532,27 +532,29 @@ def verdict_alternative(
     if absent:
         return Verdict(cid, text, NOT_ASSESSED, rule,
                        note=f"saturation study absent or lacks {', '.join(absent)}")  # fmt: skip
-    comps = _saturation_pairs(df, swept, "IAE")
+    from scararepro.core.stats import paired_frame, paired_test
+
+    ok = df[df["status"] == "ok"]
+    conds = _conditions(df, swept, ("saturation", "saturation.kind"))
+    wide = paired_frame(ok, "saturation", "IAE", ["seed", *conds])
     checks, numbers = [], [("study", sweep_name or "?")]
     p = PROPOSED_SATURATION
     for other in ("tanh", "sat"):
-        got = _pair(comps, other, p)
-        if got is None:
+        if wide.empty or other not in wide or p not in wide:
             checks.append(Check(f"no complete pairs {p} / {other}", False))
             continue
-        c, _, _, _ = got
-        t = c.test
-        # the relative difference is y/x - 1 with x the first level in sorted order
-        x, y = c.a, c.b
+        # x = the other saturation, y = sin(atan): TOST on IAE(sin_atan) / IAE(other) - 1,
+        # the relative difference as the rule writes it
+        t = paired_test(wide[other].to_numpy(), wide[p].to_numpy())
         eq = bool(t.equivalent)
         checks.append(Check(
-            f"{y} vs {x}: IAE relative difference {t.rel_mean:+.2%} "
+            f"IAE({p}) / IAE({other}) - 1 = {t.rel_mean:+.2%} "
             f"[95 % CI {t.rel_low:+.2%}, {t.rel_high:+.2%}], TOST p = {t.p_tost:.3g} "
             f"{'<' if eq else '>='} {EQUIVALENCE_ALPHA:g}: "
             f"{'equivalent' if eq else 'not shown equivalent'} within "
             f"\u00b1{EQUIVALENCE_MARGIN:.0%} ({t.n} pairs)", eq))  # fmt: skip
-        numbers += [(f"mean IAE {x} / {y}", f"{_fmt(t.mean_x)} / {_fmt(t.mean_y)}"),
-                    (f"TOST p {y} vs {x}", f"{t.p_tost:.3g}")]  # fmt: skip
+        numbers += [(f"mean IAE {other} / {p}", f"{_fmt(t.mean_x)} / {_fmt(t.mean_y)}"),
+                    (f"TOST p {p} vs {other}", f"{t.p_tost:.3g}")]  # fmt: skip
     return Verdict(cid, text, combine(checks), rule, tuple(checks), tuple(numbers))
 
 
@@ -595,10 +597,167 @@ def payload_recovery(
     return level, peak, float(t[last] - t_change)
 
 
+def envelope_recovery(
+    step: Mapping[str, Any], window: float, tolerance: float
+) -> tuple[float, float, float]:
+    """:func:`payload_recovery` from a stored envelope (``results.records.payload_step``).
+
+    ``step`` holds ``bin_s``, ``first_bin`` and ``e_norm_max_rad`` (max ``||e||`` per bin,
+    bin ``k`` covering ``[t_change + k bin_s, t_change + (k + 1) bin_s)``). The level and the
+    peak are those of :func:`payload_recovery` (to the bins); the recovery time is the end of
+    the last bin above the band (so at most ``bin_s`` later than from the series), ``inf``
+    when that bin is the last one. NaN when the bins do not cover both windows.
+
+    >>> env = {"bin_s": 1.0, "first_bin": -2, "e_norm_max_rad": [1.0, 1.0, 3.0, 1.1, 1.0]}
+    >>> envelope_recovery(env, 2.0, 0.2)
+    (1.0, 3.0, 1.0)
+    """
+    h, k0 = float(step["bin_s"]), int(step["first_bin"])
+    env = np.array([math.nan if x is None else float(x) for x in step["e_norm_max_rad"]])
+    n_w = int(round(window / h))
+    if n_w < 1 or abs(n_w * h - window) > 1e-9 * max(1.0, window):
+        raise ValueError(f"window {window:g} s is not a whole number of {h:g} s bins")
+    k = np.arange(k0, k0 + env.size)
+    before, after = env[(k >= -n_w) & (k < 0)], env[(k >= 0) & (k < n_w)]
+    if k0 > -n_w or k[-1] < n_w - 1 or np.isnan(before).any() or np.isnan(after).any():
+        return math.nan, math.nan, math.nan
+    level = float(before.max())
+    peak = float(after.max()) / level if level > 0 else math.inf
+    above = np.flatnonzero((k >= 0) & (env > (1.0 + tolerance) * level))
+    if above.size == 0:
+        return level, peak, 0.0
+    if above[-1] == env.size - 1:
+        return level, peak, math.inf
+    return level, peak, float((k[above[-1]] + 1) * h)
+
+
+#: Column of a sweep table holding :func:`scararepro.results.records.payload_step` (JSON).
+PAYLOAD_STEP_COLUMN = "payload_step"
+
+
+def study_recovery(
+    df: Any, swept: Sequence[str], th: Mapping[str, float]
+) -> tuple[Any, list[str]] | None:
+    """Per judged trial of the payload study: level, relative peak and recovery time.
+
+    Returns ``(table, pair keys)`` with one row per trial of the study's GRNN-SMC and
+    non-adaptive SMC variants (columns ``variant``, the pair keys, ``t_change``, ``level``,
+    ``peak``, ``recovery``), restricted to the judged draws (change time in
+    ``[settle + window, T - window]``); a diverged trial counts as never recovered
+    (``peak = recovery = inf``). None when the table lacks the envelope column.
+    """
+    import json
+
+    import pandas as pd
+
+    if df is None or PAYLOAD_STEP_COLUMN not in df or "variant" not in df:
+        return None
+    w, tol, settle = th["window"], th["tolerance"], th["settle"]
+    keys = [k for k in swept if k in df] + ["seed"]
+    rows = []
+    for r in df.to_dict("records"):
+        if (
+            r["variant"] not in (ADAPTIVE_TRIAL, BASELINE_TRIAL)
+            or r.get("status") not in ("ok", "diverged")
+            or not isinstance(r.get(PAYLOAD_STEP_COLUMN), str)
+        ):
+            continue
+        step = json.loads(r[PAYLOAD_STEP_COLUMN])
+        tc, T = float(step["time"]), float(r["T"])
+        if not settle + w <= tc <= T - w:
+            continue
+        if r["status"] == "ok":
+            level, peak, rec = envelope_recovery(step, w, tol)
+        else:
+            level, peak, rec = math.nan, math.inf, math.inf
+        rows.append({"variant": r["variant"], **{k: r[k] for k in keys}, "t_change": tc,
+                     "level": level, "peak": peak, "recovery": rec})  # fmt: skip
+    cols = ["variant", *keys, "t_change", "level", "peak", "recovery"]
+    out = pd.DataFrame(rows, columns=cols)
+    both = out.groupby(keys)["variant"].transform("nunique") == 2 if len(out) else []
+    return out[both] if len(out) else out, keys
+
+
+def _paper_checks(
+    trials: Mapping[str, Any], t_change: float | None, th: Mapping[str, float]
+) -> tuple[list[Check], list[tuple[str, str]], bool] | None:
+    w, tol, tmax = th["window"], th["tolerance"], th["max_recovery"]
+    absent = [k for k in (ADAPTIVE_TRIAL, BASELINE_TRIAL) if trials.get(k) is None]
+    if absent or t_change is None:
+        return None
+    res = {
+        k: payload_recovery(trials[k], t_change, w, tol) for k in (ADAPTIVE_TRIAL, BASELINE_TRIAL)
+    }
+    (_, pg, rg), (_, pn, rn) = res[ADAPTIVE_TRIAL], res[BASELINE_TRIAL]
+    if any(math.isnan(x) for x in (pg, rg, pn, rn)):
+        return None
+    checks = [
+        Check(f"paper scenario: {ADAPTIVE_TRIAL} recovers in {_fmt(rg)} s "
+              f"{'<=' if rg <= tmax else '>'} {tmax:g} s", rg <= tmax),
+        Check(f"paper scenario: {ADAPTIVE_TRIAL} recovers no later than {BASELINE_TRIAL} "
+              f"({_fmt(rg)} s vs {_fmt(rn)} s)", rg <= rn),
+        Check(f"paper scenario: {ADAPTIVE_TRIAL}'s relative peak {_fmt(pg)} "
+              f"{'<=' if pg <= pn else '>'} {BASELINE_TRIAL}'s {_fmt(pn)}", pg <= pn),
+    ]  # fmt: skip
+    numbers: list[tuple[str, str]] = [("paper scenario: payload step at [s]", _fmt(t_change))]
+    for k, (lev, pk, rec) in res.items():
+        numbers += [(f"paper scenario, {k}: max ||e|| before the step [rad]", _fmt(lev)),
+                    (f"paper scenario, {k}: peak / level after the step", _fmt(pk)),
+                    (f"paper scenario, {k}: recovery time [s]", _fmt(rec))]  # fmt: skip
+    return checks, numbers, rg == 0.0 and rn == 0.0
+
+
+def _study_checks(
+    df: Any, swept: Sequence[str], th: Mapping[str, float], name: str
+) -> tuple[list[Check], list[tuple[str, str]]] | None:
+    got = study_recovery(df, swept, th)
+    if got is None:
+        return None
+    tab, _ = got
+    tmax, share_min = th["max_recovery"], th["min_share"]
+    g, n = tab[tab["variant"] == ADAPTIVE_TRIAL], tab[tab["variant"] == BASELINE_TRIAL]
+    if g.empty:
+        return [Check(f"{name}: no judged draw (change time in [settle + window, T - window])",
+                      False)], [("payload study", name)]  # fmt: skip
+    share = float((g["recovery"] <= tmax).mean())
+    mg, mn = float(np.median(g["recovery"])), float(np.median(n["recovery"]))
+    pg, pn = float(np.median(g["peak"])), float(np.median(n["peak"]))
+    checks = [
+        Check(f"{name}: {ADAPTIVE_TRIAL} recovers within {tmax:g} s in {share:.0%} of "
+              f"{len(g)} judged trials {'>=' if share >= share_min else '<'} "
+              f"{share_min:.0%}", share >= share_min),
+        Check(f"{name}: median recovery time {ADAPTIVE_TRIAL} {_fmt(mg)} s "
+              f"{'<=' if mg <= mn else '>'} {BASELINE_TRIAL} {_fmt(mn)} s", mg <= mn),
+        Check(f"{name}: median relative peak {ADAPTIVE_TRIAL} {_fmt(pg)} "
+              f"{'<=' if pg <= pn else '>'} {BASELINE_TRIAL} {_fmt(pn)}", pg <= pn),
+    ]  # fmt: skip
+    numbers = [
+        ("payload study", name),
+        ("payload study: judged trials per controller (change time range [s])",
+         f"{len(g)} ({_fmt(float(g['t_change'].min()))} to "
+         f"{_fmt(float(g['t_change'].max()))})"),
+    ]  # fmt: skip
+    for k, sub in ((ADAPTIVE_TRIAL, g), (BASELINE_TRIAL, n)):
+        rec = sub["recovery"].to_numpy(float)
+        p90 = float(np.percentile(rec, 90, method="higher"))  # no interpolation between infs
+        numbers += [
+            (f"payload study, {k}: recovery time [s] median / 90th percentile / max",
+             f"{_fmt(float(np.median(rec)))} / {_fmt(p90)} / {_fmt(float(rec.max()))}"),
+            (f"payload study, {k}: peak / level, median / max",
+             f"{_fmt(float(np.median(sub['peak'])))} / {_fmt(float(sub['peak'].max()))}"),
+        ]  # fmt: skip
+    return checks, numbers
+
+
 def verdict_robustness(
-    trials: Mapping[str, Any], t_change: float | None, entry: Mapping[str, Any]
+    trials: Mapping[str, Any],
+    t_change: float | None,
+    entry: Mapping[str, Any],
+    study: Any = None,
+    study_swept: Sequence[str] = (),
+    study_name: str = "study-payload-change",
 ) -> Verdict:
-    """Claim ``robustness-payload``: GRNN-SMC recovers from the payload step, SMC less so.
+    """Claim ``robustness-payload``: GRNN-SMC recovers from payload steps, SMC less so.
 
     Parameters
     ----------
@@ -609,43 +768,47 @@ def verdict_robustness(
         Time of the payload step [s] (``plant.payload.change.time``); None when no step.
     entry : mapping
         The claim's entry of the packaged claims file.
+    study : pandas.DataFrame, optional
+        The table of the payload study (column ``payload_step``, the envelope each trial
+        stores); its checks fail as "not in our results" when absent.
+    study_swept, study_name
+        The study's swept keys (pairs are matched on them and the seed) and its name.
     """
     cid, text = str(entry["id"]), str(entry["text"])
     th = threshold_values(entry)
-    w, tol, tmax = th["window"], th["tolerance"], th["max_recovery"]
-    rule = f"{entry['rule']} [window = {w:g} s, tolerance = {tol:g}, max_recovery = {tmax:g} s]"
-    absent = [k for k in (ADAPTIVE_TRIAL, BASELINE_TRIAL) if trials.get(k) is None]
-    if absent or t_change is None:
-        why = f"trials not in our results: {', '.join(absent)}" if absent else "no payload step"
-        return Verdict(cid, text, NOT_ASSESSED, rule, note=why)
-    res = {
-        k: payload_recovery(trials[k], t_change, w, tol) for k in (ADAPTIVE_TRIAL, BASELINE_TRIAL)
-    }
-    (_, pg, rg), (_, pn, rn) = res[ADAPTIVE_TRIAL], res[BASELINE_TRIAL]
-    if any(math.isnan(x) for x in (pg, rg, pn, rn)):
-        return Verdict(
-            cid, text, NOT_ASSESSED, rule, note="the series do not cover the step's windows"
-        )
-    checks = (
-        Check(f"{ADAPTIVE_TRIAL} recovers in {_fmt(rg)} s {'<=' if rg <= tmax else '>'} "
-              f"{tmax:g} s", rg <= tmax),
-        Check(f"{ADAPTIVE_TRIAL} recovers no later than {BASELINE_TRIAL} "
-              f"({_fmt(rg)} s vs {_fmt(rn)} s)", rg <= rn),
-        Check(f"{ADAPTIVE_TRIAL}'s relative peak {_fmt(pg)} {'<=' if pg <= pn else '>'} "
-              f"{BASELINE_TRIAL}'s {_fmt(pn)}", pg <= pn),
-    )  # fmt: skip
-    numbers: list[tuple[str, str]] = [("payload step at [s]", _fmt(t_change))]
-    for k, (lev, pk, rec) in res.items():
-        numbers += [(f"{k}: max ||e|| before the step", _fmt(lev)),
-                    (f"{k}: peak / level after the step", _fmt(pk)),
-                    (f"{k}: recovery time [s]", _fmt(rec))]  # fmt: skip
+    rule = (f"{entry['rule']} [window = {th['window']:g} s, tolerance = {th['tolerance']:g}, "
+            f"max_recovery = {th['max_recovery']:g} s, settle = {th['settle']:g} s, "
+            f"min_share = {th['min_share']:g}]")  # fmt: skip
+    paper = _paper_checks(trials, t_change, th)
+    st = _study_checks(study, study_swept, th, study_name)
+    if paper is None and st is None:
+        absent = [k for k in (ADAPTIVE_TRIAL, BASELINE_TRIAL) if trials.get(k) is None]
+        why = (f"trials not in our results: {', '.join(absent)}" if absent
+               else "no payload step covered by the series" if t_change is not None
+               else "no payload step")  # fmt: skip
+        return Verdict(cid, text, NOT_ASSESSED, rule, note=f"{why}; {study_name} absent")
+    checks: list[Check] = []
+    numbers: list[tuple[str, str]] = []
     note = ""
-    if rg == 0.0 and rn == 0.0:
-        note = (
-            "The step did not raise ||e|| above (1 + tolerance) times its level before the step "
-            "for either controller, so checks (a) and (b) hold without a recovery to measure."
-        )
-    return Verdict(cid, text, combine(checks), rule, checks, tuple(numbers), note)
+    if paper is None:
+        checks.append(Check("paper scenario (Experiment 1 with its payload step) not in our "
+                            "results", False))  # fmt: skip
+    else:
+        checks += paper[0]
+        numbers += paper[1]
+        if paper[2]:
+            note = (
+                "In the paper scenario the step did not raise ||e|| above (1 + tolerance) times "
+                "its level before the step for either controller, so checks (a) and (b) hold "
+                "without a recovery to measure."
+            )
+    if st is None:
+        checks.append(Check(f"payload study ({study_name}, with the payload_step envelope) "
+                            "not in our results", False))  # fmt: skip
+    else:
+        checks += st[0]
+        numbers += st[1]
+    return Verdict(cid, text, combine(checks), rule, tuple(checks), tuple(numbers), note)
 
 
 def lyapunov_trace(series: Any, b2: float, b3: float, b4: float) -> np.ndarray:

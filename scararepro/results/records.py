@@ -71,15 +71,57 @@ def weight_metrics(w_norms: np.ndarray) -> dict[str, float]:
     }
 
 
+#: Bin width [s] of the envelope of ``||e||`` stored around a payload step (:func:`payload_step`).
+PAYLOAD_BIN_S = 0.1
+
+
+def payload_step(
+    t: np.ndarray, e_rad: np.ndarray, change_time: float, bin_s: float = PAYLOAD_BIN_S
+) -> dict[str, Any] | None:
+    """The envelope of ``||e||`` [rad] around a payload step: its max per ``bin_s`` bin.
+
+    Bin ``k`` covers ``[change_time + k bin_s, change_time + (k + 1) bin_s)``; the list
+    ``e_norm_max_rad`` starts at bin ``first_bin`` (negative: before the change) and ends
+    with the bin of the last sample; a bin without samples is None. Threshold-free, so the
+    report applies the recovery rule of ``robustness-payload`` (scararepro/data/claims.yaml)
+    to a sweep's table without the series. Values keep 4 significant digits.
+
+    >>> t = np.arange(0.0, 0.45, 0.05)
+    >>> e = np.stack([np.where(t >= 0.2, 2.0, 1.0), 0.0 * t], 1)
+    >>> payload_step(t, e, 0.2)
+    {'time': 0.2, 'bin_s': 0.1, 'first_bin': -2, 'e_norm_max_rad': [1.0, 1.0, 2.0, 2.0, 2.0]}
+    """
+    if len(t) == 0:
+        return None
+    en = metrics_mod.error_norm(np.asarray(e_rad, float))
+    k = np.floor((np.asarray(t, float) - change_time) / bin_s + 1e-9).astype(int)
+    k0 = int(k.min())
+    env = np.full(int(k.max()) - k0 + 1, -np.inf)
+    np.maximum.at(env, k - k0, en)
+    return {
+        "time": float(change_time),
+        "bin_s": float(bin_s),
+        "first_bin": k0,
+        "e_norm_max_rad": [float(f"{x:.4g}") if np.isfinite(x) else None for x in env],
+    }
+
+
 def sim_record(cfg: TrialConfig, result: SimResult, engine: str) -> dict[str, Any]:
-    """The record of a simulated trial run on ``engine`` (``numba`` or ``reference``)."""
+    """The record of a simulated trial run on ``engine`` (``numba`` or ``reference``).
+
+    A trial with a payload step (``plant.payload.change``) also records
+    :func:`payload_step`, the envelope of ``||e||`` around it.
+    """
     m = metrics_mod.compute_for(cfg.metrics, result.t, result.e, result.u)
-    body = {
+    body: dict[str, Any] = {
         "loop_fallbacks": result.loop_fallbacks,
         **m,
         **weight_metrics(result.w_norms),
         "engine": engine,
     }
+    change = cfg.plant.payload.change
+    if change is not None:
+        body["payload_step"] = payload_step(result.t, result.e, float(change.time))
     return _record(
         cfg, source="sim", status=result.status, T=cfg.timing.T, Ts=cfg.timing.Ts,
         seed=cfg.timing.seed, diverged_at=result.diverged_at, reason=result.reason, body=body,
