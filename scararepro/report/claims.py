@@ -674,8 +674,10 @@ def study_recovery(
                      "level": level, "peak": peak, "recovery": rec})  # fmt: skip
     cols = ["variant", *keys, "t_change", "level", "peak", "recovery"]
     out = pd.DataFrame(rows, columns=cols)
-    both = out.groupby(keys)["variant"].transform("nunique") == 2 if len(out) else []
-    return out[both] if len(out) else out, keys
+    if out.empty:
+        return out, keys
+    both = out.groupby(keys)["variant"].transform("nunique") == 2  # complete pairs only
+    return out[both], keys
 
 
 def _paper_checks(
