@@ -164,6 +164,10 @@ def test_robustness_rule_and_its_flips():
     flat = {k: step_series(1.0 + th["tolerance"] / 2, 5.0) for k in ok}
     v = claims.verdict_robustness(flat, 25.0, e, study, PAYLOAD_SWEPT)
     assert v.verdict == claims.REPRODUCED and "without a recovery" in v.note
+    assert "payload study" not in v.note  # the study's trials did recover from their bumps
+    flat_b = {k: (1.0 + th["tolerance"] / 2, 5.0) for k in bumps}
+    v = claims.verdict_robustness({}, None, e, study_table(flat_b), PAYLOAD_SWEPT)
+    assert "In the payload study no judged trial" in v.note
     assert claims.verdict_robustness(ok, None, e).verdict == claims.NOT_ASSESSED
     assert claims.verdict_robustness({"grnn_smc": ok["grnn_smc"]}, 25.0, e).verdict == (
         claims.NOT_ASSESSED

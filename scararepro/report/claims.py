@@ -810,6 +810,12 @@ def verdict_robustness(
     else:
         checks += st[0]
         numbers += st[1]
+        tab = study_recovery(study, study_swept, th)
+        if tab is not None and len(tab[0]) and bool((tab[0]["recovery"] == 0.0).all()):
+            note = " ".join(x for x in (note, (
+                "In the payload study no judged trial of either controller rose above (1 + "
+                "tolerance) times its level before the step, so checks (d) and (e) hold "
+                "without a recovery to measure.")) if x)  # fmt: skip
     return Verdict(cid, text, combine(checks), rule, tuple(checks), tuple(numbers), note)
 
 
