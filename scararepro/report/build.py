@@ -797,6 +797,9 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
                 sec["figures"] = experiment_figures(spec, exp, fig_dir)
             sections.append(sec)
         sweep_html = _sweep_html(runs_dir, fig_dir)
+    from scararepro.report import hardware_section
+
+    hardware_html = Markup(hardware_section.render(runs_dir, ref))  # noqa: S704 - escaped by render
 
     e1 = paper.get("exp1-controllers")
     e2 = paper.get("exp2-saturations")
@@ -842,6 +845,7 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
         docs=docs,
         docs_link=MODEL_DOC if doc_text is not None else None,
         sweep_html=sweep_html,
+        hardware_html=hardware_html,
         other=[(e, *metrics_table(e)) for e in other],
         experiments=[*paper.values(), *other],
         claims_mod=claims,
