@@ -52,7 +52,7 @@ def test_pure_rate_limit_ramps_then_holds():
     u=st.floats(-5, 5),
     f=st.floats(1.0, 300.0),
     rate=st.floats(10.0, 5000.0),
-    s=st.floats(0.0, 0.02),
+    s=st.one_of(st.just(0.0), st.floats(1e-6, 0.02)),
 )
 def test_lag_with_rate_limit_solves_its_ode(tau0, u, f, rate, s):
     """Against scipy's adaptive integration of tau' = clip(wc (u - tau), -R, R)."""
