@@ -256,9 +256,10 @@ def test_stick_slip_friction_agrees_with_mujoco_frictionloss():
     (friction.stick, static_scale 1) and MuJoCo's frictionloss constraint agree on the
     closed loop's IAE to 7e-5 relative (measured; bound 1e-3), while the plain sign law
     under RK4 without events is 0.8 % away (docs/model.md 2.3a)."""
-    stick = sim.simulate(_exp2("plant.friction.stick.static_scale=1"))
-    mj = sim.simulate(_exp2("plant.friction.coulomb_width=0", "plant.engine=mujoco"))
-    sign = sim.simulate(_exp2("plant.friction.coulomb_width=0"))
+    t3 = "timing.T=3"  # joint 2's first velocity reversal is between 2 and 3 s
+    stick = sim.simulate(_exp2(t3, "plant.friction.stick.static_scale=1"))
+    mj = sim.simulate(_exp2(t3, "plant.friction.coulomb_width=0", "plant.engine=mujoco"))
+    sign = sim.simulate(_exp2(t3, "plant.friction.coulomb_width=0"))
     i_stick, i_mj, i_sign = (np.sum(np.abs(r.e), axis=0) for r in (stick, mj, sign))
     np.testing.assert_allclose(i_stick, i_mj, rtol=1e-3)
     assert np.max(np.abs(i_sign / i_mj - 1)) > 3e-3
@@ -273,6 +274,6 @@ def test_plant_engine_mujoco_refuses_what_it_cannot_represent():
         _exp2(
             "plant.engine=mujoco",
             "plant.friction.coulomb_scale=0",
-            "plant.elasticity.stiffness=1e3",
+            "plant.elasticity.stiffness=1000.0",
         )
     )
