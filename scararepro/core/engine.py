@@ -26,7 +26,9 @@ The variants' codes come from their registries (``controllers.CONTROLLERS[...]
 The contract is ``tests/test_engine.py``: IAE equal to the reference's to 1e-12 relative
 and series to 1e-10 absolute, for every controller x saturation x law form x loop mode
 and every option. The two implementations differ only in the summation order inside
-numpy's matmul / einsum / BLAS (the kernel uses plain loops), a few ulp per sample.
+numpy's matmul / einsum / BLAS (the kernel uses plain loops), a few ulp per sample, and in
+``np.linalg.solve`` (two-mass joints, stick friction), whose LAPACK forms two products with
+FMA where :func:`_solve2` does not: an ulp of the larger term.
 
 What the kernel does not implement (a controller kind with ``engine_code=None``, a
 saturation without a scalar form or whose scalar form numba cannot compile, a config key
@@ -120,7 +122,9 @@ F_RATE = 44  # drive torque rate limit (2 slots) [1/s] (inf: none)
 F_EK = 46  # joint stiffness K (2 slots) (used when I_ELASTIC)
 F_ED = 48  # joint damping D (2 slots)
 F_EJM = 50  # motor inertia J_m (2 slots)
-NF = 52
+F_SSCALE = 52  # stick friction: f_s / f_c (plant.friction.stick.static_scale)
+F_SVS = 53  # stick friction: Stribeck velocity v_s [rad/s]
+NF = 54
 
 # Integer parameters (array ``ip``).
 I_K = 0  # K = round(T / Ts)
@@ -140,7 +144,8 @@ I_DMEAS = 13  # plant.delay.measurement [samples]
 I_VDIFF = 14  # plant.velocity.estimate: 0 measured, 1 difference
 I_DRIVE = 15  # plant.actuator on: the torque follows u through hardware.lag_torque
 I_ELASTIC = 16  # plant.elasticity: 0 rigid, 1 two-mass joints read at the link, 2 at the motor
-NI = 17
+I_STICK = 17  # plant.friction.stick on: stick-slip dry friction (hardware.stick_substep)
+NI = 18
 
 #: The kernel's observer branches; ``ControllerKind.engine_code`` names one of them.
 OBS_NONE, OBS_GRNN, OBS_MLP = 0, 1, 2
@@ -180,7 +185,8 @@ KNOWN_KEYS = frozenset(
         "controller.robust",
         "plant.actuator", "plant.coriolis", "plant.delay", "plant.dq_max", "plant.elasticity",
         "plant.friction.coulomb_scale",
-        "plant.friction.coulomb_width", "plant.friction.viscous_scale", "plant.inertia_scale",
+        "plant.friction.coulomb_width", "plant.friction.stick", "plant.friction.viscous_scale",
+        "plant.inertia_scale",
         "plant.link_lengths", "plant.noise.dq_std", "plant.noise.q_std", "plant.payload.change",
         "plant.payload.mass", "plant.quantisation.dq_step", "plant.quantisation.q_step",
         "plant.u_max", "plant.velocity", "saturation.kind", "timing.T", "timing.Ts", "timing.seed",
@@ -198,7 +204,6 @@ KNOWN_KEYS = frozenset(
 REFERENCE_ONLY = frozenset(
     {
         "plant.engine",
-        "plant.friction.stick",
     }
 )
 
@@ -216,6 +221,8 @@ def known_keys() -> frozenset[str]:
 # ----------------------------------------------------------------------------- kernel
 #: The drive's torque inside a held sample: the reference's one definition, compiled.
 _lag_torque = njit(cache=True)(hw.lag_torque)
+#: The slipping dry friction's Stribeck curve: the reference's one definition, compiled.
+_stribeck = njit(cache=True)(hw.stribeck)
 
 
 @njit(cache=True)
@@ -370,7 +377,9 @@ def _fdyn(q0, q1, dq0, dq1, u0, u1, p):
 @njit(cache=True)
 def _solve2(m00, m01, m10, m11, r0, r1):
     """``M^-1 r`` for a 2x2 ``M`` as LAPACK's ``gesv`` (``np.linalg.solve``) forms it: LU
-    with partial pivoting, the multiplier by the pivot's reciprocal (equal to it to an ulp)."""
+    with partial pivoting, the multiplier by the pivot's reciprocal (equal to it to an ulp:
+    numpy's OpenBLAS 0.3.31 forms ``r1 - l r0`` and ``r0 - m01 x1`` with FMA, measured on
+    random mass matrices to differ in ~1/4 of the calls)."""
     if abs(m10) > abs(m00):
         m00, m01, m10, m11 = m10, m11, m00, m01
         r0, r1 = r1, r0
@@ -390,6 +399,141 @@ def _erhs(q0, q1, dq0, dq1, th0, th1, dth0, dth1, tau0, tau1, p, ek, ed, jm):
     n0, n1 = _bias(q1, dq0, dq1, p)
     a0, a1 = _solve2(m00, m01, m01, m11, s0 - n0, s1 - n1)
     return a0, a1, (tau0 - s0) / jm[0], (tau1 - s1) / jm[1]
+
+
+# ----------------------------------------------------------------------------- stick-slip
+# hardware.stick_substep and its helpers, as scalar code in the reference's order. The
+# state of the joints is ``stuck`` (bool, 2) and ``sdir`` (the direction each slipping
+# joint's friction opposes, 2), updated in place as hardware.StickState; ``sp`` is
+# hardware.StickParams as ``(fc0, fc1, fs0, fs1, vs)``; ``p`` the true plant's row without
+# its dry friction (hardware._smooth); ``dv`` the drive, ``(tau0, tau1, u0, u1, wc0, wc1,
+# rate0, rate1)``, with the torque at the start of the sample.
+
+
+@njit(cache=True)
+def _drive_torque(dv, s, drive):
+    """``Drive.torque(u, s)``: the held command, or the drive's torque ``s`` into the sample."""
+    if not drive:
+        return dv[2], dv[3]
+    return _lag_torque(dv[0], dv[2], s, dv[4], dv[6]), _lag_torque(dv[1], dv[3], s, dv[5], dv[7])
+
+
+@njit(cache=True)
+def _stick_acc(q1, dq0, dq1, ta0, ta1, p, sp, stuck, sdir):
+    """hardware._accel_and_hold: ``(ddq0, ddq1, hold0, hold1)``, hold nan for a slipping
+    joint; both slipping, :func:`_solve2` for the reference's ``np.linalg.solve``."""
+    m00, m01, m11 = _mass(q1, p)
+    n0, n1 = _bias(q1, dq0, dq1, p)
+    f0 = 0.0
+    f1 = 0.0
+    if not stuck[0]:
+        f0 = sdir[0] * _stribeck(abs(dq0), sp[0], sp[2], sp[4])
+    if not stuck[1]:
+        f1 = sdir[1] * _stribeck(abs(dq1), sp[1], sp[3], sp[4])
+    r0 = (ta0 - n0) - f0
+    r1 = (ta1 - n1) - f1
+    if stuck[0] and stuck[1]:
+        return 0.0, 0.0, r0, r1
+    if stuck[0]:
+        a1 = r1 / m11
+        return 0.0, a1, r0 - m01 * a1, np.nan
+    if stuck[1]:
+        a0 = r0 / m00
+        return a0, 0.0, np.nan, r1 - m01 * a0
+    a0, a1 = _solve2(m00, m01, m01, m11, r0, r1)
+    return a0, a1, np.nan, np.nan
+
+
+@njit(cache=True)
+def _stick_rk4(q0, q1, dq0, dq1, s, h, p, sp, stuck, sdir, dv, drive):
+    """hardware._rk4_stick: one RK4 step ``h`` from ``s`` into the sample, a stuck joint held."""
+    hq = 0.5 * h
+    ta0, ta1 = _drive_torque(dv, s, drive)
+    tb0, tb1 = _drive_torque(dv, s + hq, drive)
+    tc0, tc1 = _drive_torque(dv, s + h, drive)
+    k1v0, k1v1, _, _ = _stick_acc(q1, dq0, dq1, ta0, ta1, p, sp, stuck, sdir)
+    k2q0 = dq0 + hq * k1v0
+    k2q1 = dq1 + hq * k1v1
+    k2v0, k2v1, _, _ = _stick_acc(q1 + hq * dq1, k2q0, k2q1, tb0, tb1, p, sp, stuck, sdir)
+    k3q0 = dq0 + hq * k2v0
+    k3q1 = dq1 + hq * k2v1
+    k3v0, k3v1, _, _ = _stick_acc(q1 + hq * k2q1, k3q0, k3q1, tb0, tb1, p, sp, stuck, sdir)
+    k4q0 = dq0 + h * k3v0
+    k4q1 = dq1 + h * k3v1
+    k4v0, k4v1, _, _ = _stick_acc(q1 + h * k3q1, k4q0, k4q1, tc0, tc1, p, sp, stuck, sdir)
+    h6 = h / 6.0
+    nq0 = q0 + h6 * (((dq0 + 2.0 * k2q0) + 2.0 * k3q0) + k4q0)
+    nq1 = q1 + h6 * (((dq1 + 2.0 * k2q1) + 2.0 * k3q1) + k4q1)
+    nv0 = dq0 + h6 * (((k1v0 + 2.0 * k2v0) + 2.0 * k3v0) + k4v0)
+    nv1 = dq1 + h6 * (((k1v1 + 2.0 * k2v1) + 2.0 * k3v1) + k4v1)
+    if stuck[0]:
+        nq0, nv0 = q0, 0.0
+    if stuck[1]:
+        nq1, nv1 = q1, 0.0
+    return nq0, nq1, nv0, nv1
+
+
+@njit(cache=True)
+def _stick_update(q1, dq0, dq1, ta0, ta1, p, sp, stuck, sdir):
+    """hardware._update_stiction: release a stuck joint whose holding torque exceeds
+    ``f_s`` (towards the net torque), twice at most."""
+    for _ in range(2):
+        _, _, g0, g1 = _stick_acc(q1, dq0, dq1, ta0, ta1, p, sp, stuck, sdir)
+        changed = False
+        if stuck[0] and abs(g0) > sp[2]:
+            stuck[0] = False
+            sdir[0] = 1.0 if g0 > 0.0 else -1.0
+            changed = True
+        if stuck[1] and abs(g1) > sp[3]:
+            stuck[1] = False
+            sdir[1] = 1.0 if g1 > 0.0 else -1.0
+            changed = True
+        if not changed:
+            return
+
+
+@njit(cache=True)
+def _stick_substep(q0, q1, dq0, dq1, s0, h, p, sp, stuck, sdir, dv, drive):
+    """hardware.stick_substep: one step ``h`` from ``s0`` with the velocity zero crossings
+    located by the secant, step by step as the reference. Returns ``(q0, q1, dq0, dq1)``."""
+    left = h
+    s = s0
+    nq0, nq1, nv0, nv1 = q0, q1, dq0, dq1
+    for _ in range(8):
+        ta0, ta1 = _drive_torque(dv, s, drive)
+        _stick_update(q1, dq0, dq1, ta0, ta1, p, sp, stuck, sdir)
+        nq0, nq1, nv0, nv1 = _stick_rk4(q0, q1, dq0, dq1, s, left, p, sp, stuck, sdir, dv, drive)
+        c0 = not stuck[0] and nv0 * sdir[0] < 0.0
+        c1 = not stuck[1] and nv1 * sdir[1] < 0.0
+        if not (c0 or c1):
+            return nq0, nq1, nv0, nv1
+        # the earliest crossing (min() keeps the first of equal fractions)
+        fr0 = dq0 / (dq0 - nv0) if c0 else 0.0
+        fr1 = dq1 / (dq1 - nv1) if c1 else 0.0
+        i = 0 if c0 else 1
+        fr = fr0 if c0 else fr1
+        if c0 and c1 and fr1 < fr0:
+            i = 1
+            fr = fr1
+        if 0.0 > fr:  # min(max(fr, 0.0), 1.0) with Python's max and min
+            fr = 0.0
+        if 1.0 < fr:
+            fr = 1.0
+        hc = left * fr
+        if hc > 0.0:
+            q0, q1, dq0, dq1 = _stick_rk4(q0, q1, dq0, dq1, s, hc, p, sp, stuck, sdir, dv, drive)
+        if i == 0:
+            dq0 = 0.0
+        else:
+            dq1 = 0.0
+        stuck[i] = True  # at rest: _stick_update releases it if it cannot hold
+        left -= hc
+        s += hc
+        if left <= 0.0:
+            ta0, ta1 = _drive_torque(dv, s, drive)
+            _stick_update(q1, dq0, dq1, ta0, ta1, p, sp, stuck, sdir)
+            return q0, q1, dq0, dq1
+    return nq0, nq1, nv0, nv1
 
 
 @njit(cache=True)
@@ -502,6 +646,23 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, s
     rt0, rt1 = fp[F_RATE], fp[F_RATE + 1]
     tau0 = 0.0
     tau1 = 0.0
+    # stick-slip dry friction (hardware.stick_substep): the state as
+    # hardware.initial_stick_state, the plant rows without their dry friction (hardware._smooth)
+    stick = ip[I_STICK] == 1
+    sscale = fp[F_SSCALE]
+    stuck = np.zeros(2, dtype=np.bool_)
+    sdir = np.zeros(2)
+    stuck[0] = dq0 == 0.0
+    stuck[1] = dq1 == 0.0
+    sdir[0] = _sign(dq0)
+    sdir[1] = _sign(dq1)
+    smooth = arm.copy()
+    smooth[:, 8] = 0.0
+    smooth[:, 9] = 0.0
+    sp = np.empty(5)
+    sp[4] = fp[F_SVS]
+    dv = np.empty(8)
+    dv[4], dv[5], dv[6], dv[7] = wc0, wc1, rt0, rt1
     for k in range(kk + 1):
         faulty = faults and fault[k] != 0
         # 0. what reaches the controller at k: the sensed state, n_dm samples late
@@ -732,9 +893,20 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, s
             cline[i_dc, 1] = u1
             i_dc = (i_dc + 1) % n_dc
             u0, u1 = ap0, ap1
-        p = arm[1] if t[k] < t_change else arm[2]
+        row = 1 if t[k] < t_change else 2
+        p = arm[row]
+        if stick:  # sim._TruePlant.advance, kind "stick": hardware.stick_params of p
+            sp[0] = p[8]
+            sp[1] = p[9]
+            sp[2] = p[8] * sscale
+            sp[3] = p[9] * sscale
+            dv[0], dv[1], dv[2], dv[3] = tau0, tau1, u0, u1
+            for i in range(sub):
+                q0, q1, dq0, dq1 = _stick_substep(
+                    q0, q1, dq0, dq1, i * h, h, smooth[row], sp, stuck, sdir, dv, drive
+                )
         ta0, ta1, tb0, tb1, tc0, tc1 = u0, u1, u0, u1, u0, u1  # torque at s0, s0 + h/2, s0 + h
-        for i in range(sub):
+        for i in range(0 if stick else sub):  # rigid or elastic
             if drive:  # sim.rk4_drive: the drive's torque at each stage's time
                 s0 = i * h
                 ta0 = _lag_torque(tau0, u0, s0, wc0, rt0)
@@ -1073,6 +1245,11 @@ def prepare(cfg: TrialConfig) -> _Prepared:
         fp[F_EK : F_EK + 2] = el.stiffness
         fp[F_ED : F_ED + 2] = el.damping
         fp[F_EJM : F_EJM + 2] = el.motor_inertia
+    stick = pc.friction.stick
+    if stick is not None:  # hardware.stick_params: f_c from the true plant's row of arm
+        ip[I_STICK] = 1
+        fp[F_SSCALE] = stick.static_scale
+        fp[F_SVS] = stick.stribeck_velocity
     fp[F_WC : F_WC + 2] = drv.wc
     fp[F_RATE : F_RATE + 2] = drv.rate
     rb = c.robust
