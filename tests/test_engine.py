@@ -172,6 +172,88 @@ def test_all_hardware_options_with_faults_match_reference(kind, target):
     assert ref.status == "ok"
 
 
+#: Stick-slip dry friction (hardware.stick_substep): a faster, smaller trajectory than BASE's
+#: so that the joints reverse inside T_SHORT, stick (v = 0 exactly) and break away again.
+STICK = {
+    "plant": {"friction": {"stick": {"static_scale": 1.5, "stribeck_velocity": 0.02}}},
+    "trajectory": {"amplitude": [0.2, 0.15], "omega": [6.0, 9.0]},
+}
+STICK_OPTIONS = {
+    "coulomb_level": {"plant": {"friction": {"stick": {"static_scale": 1.0}}}},
+    "static_level": {},
+    "two_substeps": {"timing": {"substeps": 2}},
+    # the true plant's ArmParams switch at 0.5 s (the paper's at 25 s); the stick state
+    # carries over
+    "payload_change": {"plant": {"payload": {"change": {"time": 0.5, "mass": 1.0}}}},
+    # from rest on a smooth start: both joints stuck at k = 0 (initial_stick_state)
+    "from_rest": {"trajectory": {"smooth_start": {"duration": 0.3}, "initial_error": [0.0, 0.0],
+                                 "initial_velocity_error": [0.0, 0.0]}},
+    # joint 1 nearly still: it sticks alone, with joint 2, and slips while joint 2 sticks
+    "joint1_nearly_still": {"trajectory": {"amplitude": [0.005, 0.15],
+                                           "initial_error": [0.0, 0.0],
+                                           "initial_velocity_error": [0.0, 0.0]}},
+    # b4 / 10: at the default the MLP's B weights wind up while joint 2 is stuck (u does not
+    # move it) until its loop takes the fallback on ~1/3 of the samples and rounding decides
+    # which, in the reference itself
+    "drive_and_delays": {"plant": {"actuator": {"bandwidth": [30.0, 45.0], "rate_limit": 500.0},
+                                   "delay": {"command": 2, "measurement": 1}},
+                         "controller": {"gains": {"b4": 0.05}},
+                         "timing": {"substeps": 2}},
+    "noise_faults_measurement": {"plant": {"noise": {"q_std": 1e-4, "dq_std": 1e-3}},
+                                 "faults": {"rate": 0.05, "hold_samples": 4,
+                                            "target": "measurement"},
+                                 "timing": {"seed": 5}},
+    "noise_faults_command": {"plant": {"noise": {"q_std": 1e-5},
+                                       "velocity": {"estimate": "difference", "cutoff": 100.0},
+                                       "quantisation": {"q_step": 1e-5}},
+                             "faults": {"rate": 0.05, "hold_samples": 4, "target": "command"},
+                             "timing": {"seed": 6}},
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("kind", ["smc", "grnn", "mlp"])
+@pytest.mark.parametrize("option", sorted(STICK_OPTIONS))
+def test_stick_friction_matches_reference(option, kind):
+    """The compiled stick-slip plant against hardware.stick_substep, events and all.
+
+    Not bit-exact, for the reasons of the module docstring plus one: with both joints
+    slipping the reference solves ``M ddq = rhs`` with ``np.linalg.solve`` (OpenBLAS's
+    dgesv, whose triangular solves use FMA) and the kernel with ``_solve2`` (the same LU,
+    without FMA): an ulp of the larger term per call. The events (sign change, secant
+    fraction, ``|hold| > f_s``) are continuous in the state except at their thresholds,
+    and a stuck joint's velocity is reset to exactly 0, so those ulps do not grow either:
+    the measured differences are ~1e-14 (series) and ~1e-16 (relative IAE), the contract's
+    tolerances hold with their margin.
+    """
+    from conftest import deep_update
+
+    over = deep_update(deep_update(STICK, STICK_OPTIONS[option]), {"controller": {"kind": kind}})
+    cfg = cfg_of(**over)
+    assert loop.run(cfg, engine="auto")[1] == "numba"
+    ref, fast = assert_equivalent(cfg)
+    assert ref.status == "ok"
+    # the scenario exercises the events: some joint is at rest (v = 0 exactly) at a sample
+    # after moving, in both loops alike
+    stuck = ref.dq == 0.0
+    assert stuck[1:].any(), "no joint ever stuck: the scenario tests no event"
+    np.testing.assert_array_equal(fast.dq == 0.0, stuck)
+    if option == "from_rest":
+        assert stuck[0].all()
+    if option == "joint1_nearly_still":  # every branch of hardware._accel_and_hold
+        assert stuck.all(axis=1).any() and (stuck[:, 0] & ~stuck[:, 1]).any()
+        assert (~stuck[:, 0] & stuck[:, 1]).any() and (~stuck).all(axis=1).any()
+
+
+def test_stick_friction_changes_the_closed_loop():
+    """The kernel does not ignore the option: stick-slip differs from the tanh law."""
+    from conftest import deep_update
+
+    smooth = engine.simulate(cfg_of(**deep_update(STICK, {"plant": {"friction": {"stick": None}}})))
+    stick = engine.simulate(cfg_of(**STICK))
+    assert np.abs(stick.q - smooth.q).max() > 1e-4
+    assert (stick.dq == 0.0).any() and not (smooth.dq == 0.0).any()
+
+
 def test_elastic_step_limit_refused_as_by_reference():
     """Too coarse an RK4 step for the joint mode: both loops raise the same ValueError."""
     cfg = cfg_of(plant={"elasticity": {"stiffness": 1e5}})
