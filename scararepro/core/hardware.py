@@ -13,8 +13,10 @@ Each effect is a ``plant.*`` option of the config, off by default:
   with the velocity zero crossings located inside the RK4 step (:func:`stick_substep`).
 
 Pure numpy/math: no I/O. The scalar functions here (:func:`lag_torque`,
-:func:`stribeck`) are the one definition; the compiled engine compiles these same
-functions with numba.
+:func:`stribeck`) are the one definition: the compiled engine (:mod:`scararepro.core.engine`)
+compiles these same functions with numba. What works on arrays and state (:func:`elastic_rhs`,
+:func:`stick_substep` and its helpers) the engine re-expresses as scalar code, step by step in
+this order; ``tests/test_engine.py`` holds the two equal.
 """
 
 from __future__ import annotations
