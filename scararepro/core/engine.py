@@ -492,7 +492,7 @@ def _stick_update(q1, dq0, dq1, ta0, ta1, p, sp, stuck, sdir):
             return
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")  # a secant over v1 = v0 gives inf / nan, as numpy
 def _stick_substep(q0, q1, dq0, dq1, s0, h, p, sp, stuck, sdir, dv, drive):
     """hardware.stick_substep: one step ``h`` from ``s0`` with the velocity zero crossings
     located by the secant, step by step as the reference. Returns ``(q0, q1, dq0, dq1)``."""
