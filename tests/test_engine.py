@@ -244,6 +244,47 @@ def test_stick_friction_matches_reference(option, kind):
         assert (~stuck[:, 0] & stuck[:, 1]).any() and (~stuck).all(axis=1).any()
 
 
+def test_stick_substep_matches_hardware_step_by_step():
+    """engine._stick_substep against hardware.stick_substep on random states: stuck and
+    slipping joints, friction against the motion, with and without the drive, events."""
+    from dataclasses import replace
+
+    from scararepro.core import hardware as hw
+    from scararepro.core.model import nominal_params
+
+    rng = np.random.default_rng(14)
+    p = replace(nominal_params("consistent"), coulomb_width=0.01)
+    row = np.array([float(getattr(p, f)) for f in engine.ARM_FIELDS])
+    smooth = row.copy()
+    smooth[8:10] = 0.0
+    stick = make_trial(plant={"friction": {"stick": {"static_scale": 1.5}}}).plant.friction.stick
+    sp = hw.stick_params(p, stick)
+    spa = np.array([*sp.fc, *sp.fs, sp.vs])
+    events = 0
+    for n in range(400):
+        q = rng.uniform(-2.0, 2.0, 2)
+        dq = rng.choice([0.0, 1e-3, -1e-3, 0.05, -0.05, 0.5, -0.5], 2)
+        u = rng.uniform(-4.0, 4.0, 2)
+        drive = hw.make_drive(make_trial(plant={"actuator": {"bandwidth": 40.0}}).plant.actuator)
+        drive.tau = rng.uniform(-4.0, 4.0, 2)
+        if n % 2:
+            drive = hw.make_drive(make_trial().plant.actuator)
+        st = hw.initial_stick_state(dq)
+        st.direction = [d if d != 0.0 else float(rng.choice([-1.0, 1.0])) for d in st.direction]
+        stuck = np.array(st.stuck)
+        sdir = np.array(st.direction)
+        dv = np.array([*drive.tau, *u, *drive.wc, *drive.rate])
+        h = rng.choice([1e-3, 5e-3])
+        qr, vr = hw.stick_substep(q, dq, drive, u, 0.0, h, p, sp, st)
+        out = engine._stick_substep(
+            q[0], q[1], dq[0], dq[1], 0.0, h, smooth, spa, stuck, sdir, dv, not drive.ideal
+        )
+        np.testing.assert_allclose(out, [*qr, *vr], rtol=0.0, atol=1e-13)
+        assert list(stuck) == st.stuck and list(sdir) == st.direction
+        events += int((np.asarray(vr) == 0.0).any())
+    assert events > 50
+
+
 def test_stick_friction_changes_the_closed_loop():
     """The kernel does not ignore the option: stick-slip differs from the tanh law."""
     from conftest import deep_update
