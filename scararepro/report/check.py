@@ -11,7 +11,11 @@ Checks, under the report folder:
    it lists has the SHA-256 it records (nothing changed or lost since the build);
 3. every other file belongs to the build: a file the manifest does not list (a figure, a
    table or a PDF left by an earlier build) is an error. Ignored: ``.gitkeep`` and the
-   folder :data:`BROWSER_DIR` (screenshots of the browser check, CI artefacts).
+   folder :data:`BROWSER_DIR` (screenshots of the browser check, CI artefacts);
+4. with ``--all-claims`` (what CI passes after ``make reproduce``, which runs everything):
+   the summary table of ``index.html`` lists every claim of the packaged paper data (the
+   table claims and ``claims.yaml``), each with a computed verdict, none "not assessed"
+   (:func:`summary_problems`).
 
 Exits 0 when all hold; otherwise prints one line per problem on stderr and exits 1 (2 when
 the folder itself does not exist). Imports nothing heavy, so it runs in a fraction of a
@@ -28,6 +32,7 @@ Examples
 from __future__ import annotations
 
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -159,13 +164,55 @@ def manifest_problems(report_dir: Path) -> list[str]:
     return out
 
 
+#: The verdicts a claim can have (report/claims.py); "not assessed" fails ``--all-claims``.
+VERDICTS = ("reproduced", "partly reproduced", "not reproduced", "not assessed")
+_SUMMARY_ROW = re.compile(
+    r'<tr><td><a href="#claim-([^"]+)">[^<]*</a></td>.*?<span class="verdict[^"]*">([^<]*)</span>',
+    re.S,
+)
+
+
+def claim_ids() -> list[str]:
+    """Every claim id of the packaged paper data: the table claims, then ``claims.yaml``."""
+    from importlib import resources
+
+    import yaml
+
+    data = resources.files("scararepro").joinpath("data")
+    ref = yaml.safe_load(data.joinpath("reference-values.yaml").read_text(encoding="utf-8"))
+    more = yaml.safe_load(data.joinpath("claims.yaml").read_text(encoding="utf-8"))
+    return [c["id"] for c in ref["claims"]] + [c["id"] for c in more["claims"]]
+
+
+def summary_problems(report_dir: Path) -> list[str]:
+    """One line per claim missing from the summary table, or without a computed verdict."""
+    html = (report_dir / HTML).read_text(encoding="utf-8", errors="replace")
+    start = html.find('<h2 id="summary">')
+    end = html.find("</table>", start)
+    if start < 0 or end < 0:
+        return [f"{report_dir / HTML}: no summary table of the claims"]
+    rows = dict(_SUMMARY_ROW.findall(html[start:end]))
+    out = []
+    for cid in claim_ids():
+        v = rows.get(cid)
+        if v is None:
+            out.append(f"{report_dir / HTML}: claim {cid!r} is not in the summary table")
+        elif v not in VERDICTS or v == "not assessed":
+            out.append(f"{report_dir / HTML}: claim {cid!r} has no computed verdict ({v!r})")
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry; returns the exit code."""
     args = list(sys.argv[1:] if argv is None else argv)
     pdf = "--no-pdf" not in args
-    args = [a for a in args if a != "--no-pdf"]
+    all_claims = "--all-claims" in args
+    args = [a for a in args if a not in ("--no-pdf", "--all-claims")]
     if len(args) != 1:
-        print("usage: python -m scararepro.report.check REPORT_DIR [--no-pdf]", file=sys.stderr)
+        print(
+            "usage: python -m scararepro.report.check REPORT_DIR [--no-pdf] [--all-claims]",
+            file=sys.stderr,
+        )
         return 2
     report_dir = Path(args[0])
     if not report_dir.is_dir():
@@ -175,12 +222,15 @@ def main(argv: list[str] | None = None) -> int:
     for rel in missing:
         print(f"missing: {report_dir / rel}", file=sys.stderr)
     problems = manifest_problems(report_dir)
+    if all_claims and not missing:
+        problems += summary_problems(report_dir)
     for line in problems:
         print(line, file=sys.stderr)
     if missing or problems:
         print(
             f"error: {report_dir}: {len(missing)} report file(s) missing, {len(problems)} "
-            f"file(s) not matching this build's {MANIFEST}",
+            f"problem(s) with this build ({MANIFEST}"
+            f"{', the claims summary' if all_claims else ''})",
             file=sys.stderr,
         )
         return 1
