@@ -116,3 +116,9 @@ def test_a_tiny_real_run_goes_through_the_report_path(tmp_path):
     assert ours.paper_order is bool(ours.rho_sat.low > 1 and ours.rho_tanh.high < 1)
     html = hardware_section.render(tmp_path / "runs", load_reference())
     assert "lag 20 Hz" in html and "Rule (docs/model.md 6.1" in html
+    # the generic Sweeps section lists every labelled case (null-valued keys included)
+    from scararepro.report import sweep_section
+
+    gen = sweep_section.render(tmp_path / "runs", tmp_path / "fig")
+    assert "Labelled cases" in gen and 'href="#hardware-study"' in gen
+    assert gen.count("/ ideal plant</td>") == 3 and gen.count("/ lag 20 Hz</td>") == 3

@@ -40,6 +40,7 @@ from scararepro.core.stats import (
     bootstrap_mean_ci,
     pairwise,
 )
+from scararepro.report.hardware_section import STUDY as HARDWARE_STUDY
 
 #: Metric compared in the sections (eq. 48).
 METRIC = "IAE"
@@ -183,6 +184,9 @@ def _band_figure(df: pd.DataFrame, x: str, labels: Sequence[str], title: str):
     ax = fig.add_subplot()
     ok = df[df["status"] == "ok"]
     for lab, g in ok.groupby(list(labels), sort=True):
+        g = g[g[x].notna()]
+        if g.empty:
+            continue
         xs, m, lo, hi = [], [], [], []
         for xv, gg in g.groupby(x, sort=True):
             ci = bootstrap_mean_ci(gg[METRIC].to_numpy(float))
@@ -434,10 +438,22 @@ def render(runs_dir: Path, fig_dir: Path) -> str:
                 f"{'' if man.get('complete') else ' (incomplete: the sweep was interrupted)'}"
                 f". Swept: {_e(', '.join(swept) or 'nothing (replicates only)')}.</p>"
             )
-            labels = _label_cols(df, swept)
+            cases = "notes" in swept  # a zipped `notes` axis: labelled cases, not a grid
+            labels = ["variant", "notes"] if cases else _label_cols(df, swept)
+            if cases:
+                out.append(
+                    '<p class="note">Labelled cases (a zipped <code>notes</code> axis): one row '
+                    "per case; the keys each case sets are in the study file. "
+                    + (
+                        'Its analysis is in the <a href="#hardware-study">Table 2 section</a>.'
+                        if name == HARDWARE_STUDY
+                        else ""
+                    )
+                    + "</p>"
+                )
             ok = df[df["status"] == "ok"]
             rows = []
-            for lab, g in df.groupby(labels, sort=True):
+            for lab, g in df.groupby(labels, sort=True, dropna=False):
                 ci = bootstrap_mean_ci(
                     ok.loc[g.index.intersection(ok.index), METRIC].to_numpy(float)
                 )
@@ -459,7 +475,12 @@ def render(runs_dir: Path, fig_dir: Path) -> str:
                 )
             )
             numeric = _numeric(df, swept)
-            for i, x in enumerate([k for k in numeric if k not in ADAPTATION_GAINS][:MAX_FIGURES]):
+            # an axis to draw along has a value in every trial; a zipped `notes` axis names
+            # labelled cases (the hardware study), whose keys are not axes
+            axes = [k for k in numeric if k not in ADAPTATION_GAINS and df[k].notna().all()]
+            if "notes" in swept:
+                axes = []
+            for i, x in enumerate(axes[:MAX_FIGURES]):
                 fig = _band_figure(df, x, labels, f"{name}: {METRIC} vs {x}")
                 out.append(_figure_html(
                     fig, fig_dir, f"{sid}-{i + 1}",
@@ -467,6 +488,8 @@ def render(runs_dir: Path, fig_dir: Path) -> str:
                     f"replicates and the other swept keys); band: the {CI_TEXT}, which "
                     f"stays within the samples' range (IAE >= 0).",
                 ))  # fmt: skip
+            if cases:
+                continue  # pooling over unlike plants would compare nothing
             if df["saturation"].nunique() > 1:
                 html_s, _ = _comparison(
                     df,
