@@ -66,6 +66,7 @@ from typing import Any, get_args
 
 import numpy as np
 from numba import cfunc, njit, types
+from numba.core.types.function_type import WrapperAddressProtocol
 from pydantic import BaseModel
 
 from scararepro.config import TrialConfig
@@ -145,7 +146,8 @@ I_VDIFF = 14  # plant.velocity.estimate: 0 measured, 1 difference
 I_DRIVE = 15  # plant.actuator on: the torque follows u through hardware.lag_torque
 I_ELASTIC = 16  # plant.elasticity: 0 rigid, 1 two-mass joints read at the link, 2 at the motor
 I_STICK = 17  # plant.friction.stick on: stick-slip dry friction (hardware.stick_substep)
-NI = 18
+I_MUJOCO = 18  # plant.engine mujoco: the plant is MuJoCo's mj_step (docs/mujoco.md)
+NI = 19
 
 #: The kernel's observer branches; ``ControllerKind.engine_code`` names one of them.
 OBS_NONE, OBS_GRNN, OBS_MLP = 0, 1, 2
@@ -184,6 +186,7 @@ KNOWN_KEYS = frozenset(
         "controller.law_form", "controller.loop", "controller.model_coriolis",
         "controller.robust",
         "plant.actuator", "plant.coriolis", "plant.delay", "plant.dq_max", "plant.elasticity",
+        "plant.engine",
         "plant.friction.coulomb_scale",
         "plant.friction.coulomb_width", "plant.friction.stick", "plant.friction.viscous_scale",
         "plant.inertia_scale",
@@ -201,11 +204,7 @@ KNOWN_KEYS = frozenset(
 
 #: Keys of the schema the kernel does not implement: off their default, ``auto`` runs the
 #: reference loop and says so (``result.extra["engine_fallback"]``), ``numba`` refuses.
-REFERENCE_ONLY = frozenset(
-    {
-        "plant.engine",
-    }
-)
+REFERENCE_ONLY: frozenset[str] = frozenset()
 
 
 def known_keys() -> frozenset[str]:
@@ -537,11 +536,20 @@ def _stick_substep(q0, q1, dq0, dq1, s0, h, p, sp, stuck, sdir, dv, drive):
 
 
 @njit(cache=True)
-def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, sat, asat, ser):
+def _run(
+    fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, sat, asat,
+    mjstep, mjaddr, mjqpos, mjqvel, mjctrl, ser,
+):  # fmt: skip
     """One trial; writes one row of ``ser`` (:data:`KERNEL_COLUMNS`) per sample.
 
     ``sat`` and ``asat`` are the saturations of the law and of the adaptation signal,
     compiled first-class functions ``float64(float64)`` (:func:`compiled_saturation`).
+
+    The MuJoCo plant (``ip[I_MUJOCO]``): ``mjstep`` is MuJoCo's C ``mj_step`` as a
+    first-class function ``void(intp, intp)`` (:func:`mujoco_step`), called with
+    ``mjaddr = (model before, model after the payload change, data)`` addresses;
+    ``mjqpos``, ``mjqvel``, ``mjctrl`` are numpy views of that data's arrays. Otherwise
+    ``mjstep`` is a no-op that is never called and the arrays are empty.
 
     ``noise`` has a row per measurement taken (the reference draws only then); ``fault``
     is ``scenario.fault_mask`` as int8, or empty when faults are off.
@@ -663,6 +671,7 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, s
     sp[4] = fp[F_SVS]
     dv = np.empty(8)
     dv[4], dv[5], dv[6], dv[7] = wc0, wc1, rt0, rt1
+    mujoco = ip[I_MUJOCO] == 1
     for k in range(kk + 1):
         faulty = faults and fault[k] != 0
         # 0. what reaches the controller at k: the sensed state, n_dm samples late
@@ -895,6 +904,14 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, s
             u0, u1 = ap0, ap1
         row = 1 if t[k] < t_change else 2
         p = arm[row]
+        if mujoco:  # sim._TruePlant.advance, kind "mujoco": MujocoArm.step(u, sub)
+            mjctrl[0] = u0
+            mjctrl[1] = u1
+            maddr = mjaddr[row - 1]  # the model with MujocoArm.set_params(p) applied
+            for _ in range(sub):
+                mjstep(maddr, mjaddr[2])
+            q0, q1 = mjqpos[0], mjqpos[1]
+            dq0, dq1 = mjqvel[0], mjqvel[1]
         if stick:  # sim._TruePlant.advance, kind "stick": hardware.stick_params of p
             sp[0] = p[8]
             sp[1] = p[9]
@@ -906,7 +923,7 @@ def _run(fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, s
                     q0, q1, dq0, dq1, i * h, h, smooth[row], sp, stuck, sdir, dv, drive
                 )
         ta0, ta1, tb0, tb1, tc0, tc1 = u0, u1, u0, u1, u0, u1  # torque at s0, s0 + h/2, s0 + h
-        for i in range(0 if stick else sub):  # rigid or elastic
+        for i in range(0 if stick or mujoco else sub):  # rigid or elastic
             if drive:  # sim.rk4_drive: the drive's torque at each stage's time
                 s0 = i * h
                 ta0 = _lag_torque(tau0, u0, s0, wc0, rt0)
@@ -1022,6 +1039,47 @@ def compiled_saturation(entry: satmod.Saturation) -> Any:
     return fn
 
 
+#: The type of ``mj_step(const mjModel*, mjData*)`` as the kernel calls it: the two
+#: pointers as integers (the same registers in the C ABI of every 64-bit platform numba runs
+#: on), so that the kernel takes ``model._address`` / ``data._address`` as they are.
+_MJ_SIG = types.void(types.intp, types.intp)
+
+
+class _CFunction(WrapperAddressProtocol):
+    """A C function at a run-time address as a numba first-class function of ``_MJ_SIG``.
+
+    numba reads the address when it unboxes the argument, at each call of the kernel, so
+    no address of this process is compiled into the kernel or its disk cache.
+    """
+
+    def __init__(self, address: int) -> None:
+        self._address = int(address)
+
+    def __wrapper_address__(self) -> int:
+        return self._address
+
+    def signature(self) -> Any:
+        return _MJ_SIG
+
+
+def _mj_nop(m, d):  # the kernel's mjstep when the plant is not MuJoCo (never called)
+    pass
+
+
+@lru_cache(maxsize=1)
+def no_mujoco_step() -> Any:
+    """A no-op of ``_MJ_SIG`` (a cfunc, cached on disk): needs no mujoco."""
+    return cfunc(_MJ_SIG, cache=True)(_mj_nop)
+
+
+@lru_cache(maxsize=1)
+def mujoco_step() -> _CFunction:
+    """MuJoCo's C ``mj_step`` as a first-class function of ``_MJ_SIG`` (imports mujoco)."""
+    from scararepro.core.mujoco_plant import c_function_address
+
+    return _CFunction(c_function_address("mj_step"))
+
+
 @dataclass(frozen=True)
 class Variants:
     """The registry entries one config selects, as :func:`check_supported` resolved them."""
@@ -1096,6 +1154,11 @@ def check_supported(cfg: TrialConfig) -> Variants:
     The one test of what the compiled engine runs, used by :func:`available`,
     :func:`prepare` and so :func:`run`. It compiles the saturations (once per process).
     """
+    if cfg.plant.engine == "mujoco":
+        try:
+            import mujoco  # noqa: F401
+        except ImportError:
+            raise EngineUnsupported("plant.engine mujoco needs the mujoco package") from None
     c = cfg.controller
     sat = satmod.SATURATIONS.get(cfg.saturation.kind)
     asat_name = cfg.saturation.kind if c.adaptation_signal == "saturation" else "sin_atan"
@@ -1144,14 +1207,59 @@ class _Prepared:
     c: np.ndarray
     sat: Any
     asat: Any
+    mj: _MujocoPlant
 
     def args(self, ser: np.ndarray) -> tuple:
-        """The kernel's arguments, writing the series into ``ser``."""
+        """The kernel's arguments, writing the series into ``ser``.
+
+        With the MuJoCo plant the kernel steps ``self.mj``'s data in place: call it once
+        per :func:`prepare`.
+        """
+        mj = self.mj
         return (
             self.fp, self.ip, self.arm, self.t, self.q_ref, self.dq_ref, self.ddq_ref,
             self.noise, self.fault, self.cen, self.chi_cen, self.w1, self.c, self.sat,
-            self.asat, ser,
+            self.asat, mj.step, mj.addr, mj.qpos, mj.qvel, mj.ctrl, ser,
         )  # fmt: skip
+
+
+@dataclass
+class _MujocoPlant:
+    """The kernel's MuJoCo arguments; ``keep`` holds the objects the addresses point into."""
+
+    step: Any
+    addr: np.ndarray  # int64 (model before, model after the payload change, data)
+    qpos: np.ndarray
+    qvel: np.ndarray
+    ctrl: np.ndarray
+    keep: tuple = ()
+
+
+def _no_mujoco() -> _MujocoPlant:
+    return _MujocoPlant(no_mujoco_step(), np.zeros(3, dtype=np.int64), _EMPTY1, _EMPTY1, _EMPTY1)
+
+
+def _mujoco_plant(cfg: TrialConfig, q0: np.ndarray, dq0: np.ndarray) -> _MujocoPlant:
+    """The MuJoCo arm of ``cfg`` as ``sim._TruePlant`` builds it (kind ``"mujoco"``), at
+    ``(q0, dq0)``, and the model after the payload change (:meth:`MujocoArm.model_for`)."""
+    from dataclasses import replace
+
+    from scararepro.core.mujoco_plant import MujocoArm
+
+    pc, tm = cfg.plant, cfg.timing
+    pay = pc.payload
+    bw = pc.actuator.bandwidth
+    tc = None if bw is None else (1 / (2 * np.pi * bw[0]), 1 / (2 * np.pi * bw[1]))
+    h = tm.Ts / tm.substeps
+    p_before = replace(plant_params(cfg, pay.mass), coulomb_width=0.0)  # sim._unsmoothed
+    mj = MujocoArm(p_before, pc.link_lengths, h, actuator_tc=tc)
+    mj.reset(q0, dq0)
+    after = mj.model
+    if pay.change is not None:
+        after = mj.model_for(replace(plant_params(cfg, pay.change.mass), coulomb_width=0.0))
+    d = mj.data
+    addr = np.array([mj.model._address, after._address, d._address], dtype=np.int64)
+    return _MujocoPlant(mujoco_step(), addr, d.qpos, d.qvel, d.ctrl, (mj, after))
 
 
 def _arm_row(p) -> list[float]:
@@ -1237,8 +1345,11 @@ def prepare(cfg: TrialConfig) -> _Prepared:
     ip[I_DCMD], ip[I_DMEAS] = pc.delay.command, pc.delay.measurement
     ip[I_VDIFF] = int(pc.velocity.estimate == "difference")
     fp[F_VBETA] = hw.lowpass_gain(pc.velocity.cutoff, tm.Ts)
-    drv = hw.make_drive(pc.actuator)
+    on_mujoco = pc.engine == "mujoco"
+    # on MuJoCo the drive's lag is its filter actuator and the drive itself ideal (as sim)
+    drv = hw.make_drive(type(pc.actuator)() if on_mujoco else pc.actuator)
     ip[I_DRIVE] = int(not drv.ideal)
+    ip[I_MUJOCO] = int(on_mujoco)
     el = pc.elasticity
     if not el.is_off():
         ip[I_ELASTIC] = 2 if el.measure == "motor" else 1
@@ -1246,7 +1357,9 @@ def prepare(cfg: TrialConfig) -> _Prepared:
         fp[F_ED : F_ED + 2] = el.damping
         fp[F_EJM : F_EJM + 2] = el.motor_inertia
     stick = pc.friction.stick
-    if stick is not None:  # hardware.stick_params: f_c from the true plant's row of arm
+    if (
+        stick is not None and not on_mujoco
+    ):  # hardware.stick_params: f_c from the true plant's row of arm
         ip[I_STICK] = 1
         fp[F_SSCALE] = stick.static_scale
         fp[F_SVS] = stick.stribeck_velocity
@@ -1259,9 +1372,11 @@ def prepare(cfg: TrialConfig) -> _Prepared:
     ip[I_OBS] = v.observer_code
     cen, chi_cen, w1, cb = _pack_observer(ip[I_OBS], smc.observer, fp, ip)
     arm = _arm_matrix(cfg)
+    mj = _mujoco_plant(cfg, fp[F_Q0 : F_Q0 + 2], fp[F_DQ0 : F_DQ0 + 2]) if on_mujoco else None
     return _Prepared(
         fp, ip, arm, t, q_ref, dq_ref, ddq_ref, noise, fault, cen, chi_cen, w1, cb,
         compiled_saturation(v.sat), compiled_saturation(v.adapt_sat),
+        mj if mj is not None else _no_mujoco(),
     )  # fmt: skip
 
 

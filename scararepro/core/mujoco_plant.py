@@ -21,7 +21,11 @@ solved with ``rho = I2 / (m2 lc2^2) = min(1, delta d / (2 b^2))``, ``delta = a -
 
 from __future__ import annotations
 
+import copy
+import ctypes
+import glob
 import math
+import os
 from dataclasses import dataclass
 from typing import Any
 
@@ -194,6 +198,23 @@ def _mujoco() -> Any:
     return mujoco
 
 
+def c_function_address(name: str) -> int:
+    """The address of MuJoCo's C function ``name`` (``mj_step``: ``void(const mjModel*,
+    mjData*)``) in the shared library the ``mujoco`` package loaded, for compiled callers
+    (the numba engine calls it with ``model._address`` and ``data._address``)."""
+    mj = _mujoco()
+    here = os.path.dirname(mj.__file__)
+    libs = sorted(glob.glob(os.path.join(here, "libmujoco.so*")))
+    libs += sorted(glob.glob(os.path.join(here, "libmujoco*.dylib")))
+    libs += sorted(glob.glob(os.path.join(here, "mujoco.dll")))
+    if not libs:
+        raise ImportError(f"plant.engine: mujoco: no MuJoCo shared library in {here}")
+    fn = getattr(ctypes.CDLL(libs[0]), name)
+    addr = ctypes.cast(fn, ctypes.c_void_p).value
+    assert addr is not None
+    return int(addr)
+
+
 class MujocoArm:
     """The SR-800 as a MuJoCo model: a plant with the analytic plant's interface.
 
@@ -267,12 +288,30 @@ class MujocoArm:
     # ------------------------------------------------------------------ parameters
     def set_params(self, p: ArmParams) -> None:
         """New inertia and friction (a payload change): same state, same options."""
+        mj, m, d = self._mj, self.model, self.data
+        # derived constants (subtree masses, invweights, meaninertia) at qpos0: mj_setConst
+        # uses d as scratch, so the state is saved and put back
+        qpos, qvel, act, ctrl, t = d.qpos.copy(), d.qvel.copy(), d.act.copy(), d.ctrl.copy(), d.time
+        self._write_params(m, d, p)
+        d.qpos[:], d.qvel[:], d.act[:], d.ctrl[:], d.time = qpos, qvel, act, ctrl, t
+        mj.mj_forward(m, d)
+        self.params = p
+
+    def model_for(self, p: ArmParams) -> Any:
+        """A copy of :attr:`model` with ``p`` written into it as :meth:`set_params` writes it
+        (the same sizes, so :attr:`data` steps either): the payload change of the compiled
+        loop, which switches models instead of editing one mid-run. ``self`` is unchanged."""
+        m = copy.copy(self.model)
+        self._write_params(m, self._mj.MjData(m), p)
+        return m
+
+    def _write_params(self, m: Any, scratch: Any, p: ArmParams) -> None:
+        """``p``'s bodies, damping and dry friction into ``m``, then ``mj_setConst(m, scratch)``."""
         check_params(p)
         fl = _dry_friction(p, self.frictionloss)
         if (fl[0] > 0.0 or fl[1] > 0.0) != self._dry:
             raise ValueError("plant.friction: set_params cannot switch dry friction on or off")
         bo = bodies(p, self.links)
-        mj, m, d = self._mj, self.model, self.data
         b1, b2 = m.body("link1").id, m.body("link2").id
         m.body_mass[b1], m.body_mass[b2] = bo.m1, bo.m2
         m.body_ipos[b1] = (bo.lc1, 0.0, 0.0)
@@ -281,13 +320,7 @@ class MujocoArm:
         m.body_inertia[b2] = (bo.i2, bo.i2, bo.i2)
         m.dof_damping[:] = (p.v1, p.v2)
         m.dof_frictionloss[:] = fl
-        # derived constants (subtree masses, invweights, meaninertia) at qpos0: mj_setConst
-        # uses d as scratch, so the state is saved and put back
-        qpos, qvel, act, ctrl, t = d.qpos.copy(), d.qvel.copy(), d.act.copy(), d.ctrl.copy(), d.time
-        mj.mj_setConst(m, d)
-        d.qpos[:], d.qvel[:], d.act[:], d.ctrl[:], d.time = qpos, qvel, act, ctrl, t
-        mj.mj_forward(m, d)
-        self.params = p
+        self._mj.mj_setConst(m, scratch)
 
     # ------------------------------------------------------------------ for tests
     def mass_matrix(self, q) -> np.ndarray:
