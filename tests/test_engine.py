@@ -11,6 +11,7 @@ still fails on any real equation difference (those show up at >= 1e-6).
 
 from __future__ import annotations
 
+import importlib.util
 import subprocess
 import sys
 
@@ -516,3 +517,179 @@ def test_robust_modifications_change_the_weights(kind):
     assert np.abs(robust.w_norms - plain.w_norms).max() > 1e-6
     if kind == "projection":
         assert robust.w_norms.max() <= 0.02 * (1 + 1e-12)
+
+
+# ------------------------------------------------------------------ the MuJoCo plant
+HAVE_MUJOCO = importlib.util.find_spec("mujoco") is not None
+needs_mujoco = pytest.mark.skipif(not HAVE_MUJOCO, reason="mujoco not installed")
+
+#: plant.engine mujoco (docs/mujoco.md): 2 s, the sign-law Coulomb term as frictionloss.
+MUJOCO = {
+    "timing": {"T": 2.0},
+    "plant": {"engine": "mujoco", "friction": {"coulomb_width": 0.0}},
+}
+MUJOCO_OPTIONS = {
+    "frictionloss": {},
+    "no_dry_friction": {"plant": {"friction": {"coulomb_scale": 0.0}}},  # no constraint solver
+    # MujocoArm.set_params in the reference, a second model in the kernel
+    "payload_change": {"plant": {"payload": {"change": {"time": 0.5, "mass": 1.0}}}},
+    "actuator_filter": {"plant": {"actuator": {"bandwidth": 100.0}}, "timing": {"substeps": 2}},
+    "u_max": {"plant": {"u_max": 9.0}},
+    # friction.stick at the Coulomb level is MuJoCo's frictionloss in both loops
+    "stick_as_frictionloss": {"plant": {"friction": {"stick": {"static_scale": 1.0}}}},
+    "delay_noise_faults": {"plant": {"delay": {"command": 1, "measurement": 2},
+                                     "noise": {"q_std": 1e-4, "dq_std": 1e-3}},
+                           "faults": {"rate": 0.05, "hold_samples": 4}, "timing": {"seed": 9}},
+    "velocity_faults_command": {"plant": {"velocity": {"estimate": "difference",
+                                                       "cutoff": 100.0},
+                                          "quantisation": {"q_step": 1e-5}},
+                                "faults": {"rate": 0.05, "hold_samples": 4,
+                                           "target": "command"}},
+    "everything": {"plant": {"payload": {"change": {"time": 0.5, "mass": 1.0}},
+                             "actuator": {"bandwidth": [80.0, 120.0]},
+                             "delay": {"command": 2, "measurement": 1},
+                             "noise": {"q_std": 1e-5}},
+                   "faults": {"rate": 0.05, "hold_samples": 3}, "timing": {"substeps": 2}},
+}  # fmt: skip
+
+
+def mujoco_cfg(kind: str, option: str):
+    from conftest import deep_update
+
+    over = deep_update(deep_update(MUJOCO, MUJOCO_OPTIONS[option]), {"controller": {"kind": kind}})
+    return cfg_of(**over)
+
+
+@needs_mujoco
+@pytest.mark.parametrize("kind", ["smc", "grnn", "mlp"])
+@pytest.mark.parametrize("option", sorted(MUJOCO_OPTIONS))
+def test_mujoco_plant_matches_reference(option, kind):
+    """The kernel's MuJoCo branch against sim._TruePlant's (MujocoArm): the same mj_step on
+    the same inputs. The series differ only by the controller's ulps (numpy's matmul
+    against the kernel's loops, as on the analytic plant: ~1e-14 here); the plant itself is
+    bit-identical (next test)."""
+    cfg = mujoco_cfg(kind, option)
+    assert engine.unsupported_reason(cfg) is None
+    ref, fast = assert_equivalent(cfg)
+    assert ref.status == "ok"
+    assert fast.extra["engine"] == "numba"
+
+
+@needs_mujoco
+@pytest.mark.parametrize("option", ["frictionloss", "payload_change", "actuator_filter"])
+def test_mujoco_plant_is_bit_identical_to_mujoco_arm(option):
+    """The kernel's states are exactly what ``MujocoArm.step`` (and ``set_params`` at the
+    payload change) gives for the kernel's own commands: no ulp lost in the branch."""
+    from dataclasses import replace
+
+    from scararepro.core.mujoco_plant import MujocoArm
+    from scararepro.core.scenario import plant_params
+
+    cfg = mujoco_cfg("grnn", option)
+    fast = engine.simulate(cfg)
+    pc, sub = cfg.plant, cfg.timing.substeps
+    bw = pc.actuator.bandwidth
+    tc = None if bw is None else (1 / (2 * np.pi * bw[0]), 1 / (2 * np.pi * bw[1]))
+    arm = MujocoArm(
+        replace(plant_params(cfg, pc.payload.mass), coulomb_width=0.0),
+        pc.link_lengths, cfg.timing.Ts / sub, actuator_tc=tc,
+    )  # fmt: skip
+    arm.reset(fast.q[0], fast.dq[0])
+    change = pc.payload.change
+    q, dq = [fast.q[0]], [fast.dq[0]]
+    changed = False
+    for k in range(len(fast.t) - 1):
+        if change is not None and not changed and fast.t[k] >= change.time:
+            arm.set_params(replace(plant_params(cfg, change.mass), coulomb_width=0.0))
+            changed = True
+        qk, dqk = arm.step(fast.u[k], sub)
+        q.append(qk)
+        dq.append(dqk)
+    np.testing.assert_array_equal(np.array(q), fast.q)
+    np.testing.assert_array_equal(np.array(dq), fast.dq)
+
+
+@needs_mujoco
+def test_mujoco_model_for_equals_set_params():
+    """The kernel's model after the payload change (``MujocoArm.model_for``) is, array by
+    array, the model that ``set_params`` edits mid-run, with the same sizes as the data."""
+    from dataclasses import replace
+
+    from scararepro.core.model import nominal_params, with_payload
+    from scararepro.core.mujoco_plant import MujocoArm
+
+    base = replace(nominal_params("consistent"), coulomb_width=0.0)  # frictionloss on
+    links = (0.445, 0.355)
+    p0, p1 = with_payload(base, 0.5, links), with_payload(base, 1.0, links)
+    a = MujocoArm(p0, links, 1e-3)
+    a.reset([0.3, -0.2], [0.5, 1.0])
+    a.step([1.0, -0.5], 7)
+    a.set_params(p1)
+    b = MujocoArm(p0, links, 1e-3)
+    after = b.model_for(p1)
+    assert b.params is p0 and after is not b.model
+    names = [n for n in dir(a.model) if not n.startswith("_")]
+    compared = 0
+    for n in names:
+        x = getattr(a.model, n)
+        if isinstance(x, np.ndarray):
+            np.testing.assert_array_equal(getattr(after, n), x, err_msg=n)
+            compared += 1
+        elif isinstance(x, int | float):
+            assert getattr(after, n) == x, n
+    assert compared > 50
+    assert after.stat.meaninertia == a.model.stat.meaninertia
+    assert not np.array_equal(after.body_mass, b.model.body_mass)  # b's own model unchanged
+
+
+@needs_mujoco
+def test_mujoco_plant_runs_compiled_from_the_disk_cache_in_fresh_processes():
+    """``_run`` stays cached with the MuJoCo branch: mj_step's address is an argument read
+    at each call, not a constant of the compiled code. Two fresh processes run a MuJoCo and
+    an analytic trial; the second loads the kernel from the cache (no miss, one signature)
+    and both give the same bits."""
+    code = (
+        "import sys; sys.path.insert(0, 'tests')\n"
+        "from conftest import make_trial\n"
+        "from scararepro.core import engine\n"
+        "out = []\n"
+        "for e in ('mujoco', 'analytic'):\n"
+        "    cfg = make_trial(timing={'T': 0.2}, plant={'engine': e, 'coriolis': 'consistent',"
+        " 'friction': {'coulomb_width': 0.0}}, controller={'kind': 'grnn'})\n"
+        "    r = engine.simulate(cfg)\n"
+        "    out.append(float(r.q[-1, 0]).hex())\n"
+        "st = engine._run.stats\n"
+        "print(sum(st.cache_misses.values()), sum(st.cache_hits.values()),"
+        " len(engine._run.signatures), *out)\n"
+    )
+    runs = [
+        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+        for _ in range(2)
+    ]
+    first, second = (r.stdout.split() for r in runs)
+    assert second[:3] == ["0", "1", "1"], (runs[1].stdout, runs[1].stderr)
+    assert first[3:] == second[3:]
+    assert second[3] != second[4]  # the two plants are not silently the same code path
+
+
+def test_mujoco_config_unsupported_without_mujoco(monkeypatch):
+    """Without the package the engine refuses in one line (``auto`` would fall back; the
+    reference refuses too, in scenario.plant_problem)."""
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco raises ImportError
+    cfg = cfg_of(timing={"T": 0.05}, plant={"engine": "mujoco"})
+    why = engine.unsupported_reason(cfg)
+    assert why is not None and "mujoco" in why and "\n" not in why
+    assert engine.unsupported_reason(cfg_of(timing={"T": 0.05})) is None
+
+
+def test_analytic_engine_runs_without_mujoco():
+    """The kernel's non-MuJoCo path neither imports nor needs mujoco."""
+    code = (
+        "import sys; sys.modules['mujoco'] = None\n"
+        "from scararepro.config import TrialConfig\n"
+        "from scararepro.core import engine\n"
+        "r = engine.simulate(TrialConfig(name='x', timing={'T': 0.05}))\n"
+        "print(r.status, sys.modules['mujoco'])\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["ok", "None"], out.stderr
