@@ -26,7 +26,14 @@ replayed, one sample = one RK4 step, on the MuJoCo plant (:class:`MujocoArm`, ``
 sample as a loop would call it), on the reference ``sim.rk4_step`` and on the numba
 engine's RK4 (``engine._fdyn`` in a compiled loop); the three alternate repeat by repeat and
 report seconds per 50 s trial and the ratio to the fastest; their final states are checked
-against each other. ``python benchmarks/run.py --plant`` runs only this case.
+against each other. The same case then times the closed loop on that plant
+(:func:`mujoco_loop_benchmark`): the 50 s GRNN-SMC ``sat`` trial with ``plant.engine:
+mujoco`` (``coulomb_width: 0``: the Coulomb term as MuJoCo's frictionloss), end to end by
+:func:`scararepro.core.engine.simulate` (the compiled loop stepping MuJoCo through
+``mj_step``) and by :func:`scararepro.core.sim.simulate` (the reference loop, once), and the
+same trial on the analytic plant by the compiled loop; seconds per 50 s trial, and the IAE
+of the two MuJoCo loops against each other. ``python benchmarks/run.py --plant`` runs only
+this case.
 
 Every time is the median of several repeats. Writes ``benchmarks/results.json``:
 ``{"machine": ..., "compile": ..., "checks": ..., "results": [{name, us_per_step,
@@ -62,6 +69,8 @@ PLANT_CONFIG = ROOT / "configs/paper/exp2-saturations.yaml"
 PLANT_TRIAL = "sat"
 PLANT_OVERRIDES = ["plant.friction.coulomb_scale=0"]
 REPEATS_PLANT = 5  # repeats of each 50 s plant replay (medians)
+LOOP_OVERRIDES = ["plant.engine=mujoco", "plant.friction.coulomb_width=0"]
+REPEATS_LOOP = 5  # repeats of the compiled 50 s closed loops (medians); the reference runs once
 
 
 def median_time(fn, repeats: int) -> float:
@@ -393,6 +402,84 @@ def plant_benchmark() -> dict | None:
             f"{r['ratio_to_fastest']:>9.2f}"
         )
     print(f"final states against the reference: {out['final_state_rel_diff_to_reference']}")
+    out["closed_loop"] = mujoco_loop_benchmark()
+    return out
+
+
+def mujoco_loop_benchmark() -> dict:
+    """Seconds per 50 s closed-loop trial on the MuJoCo plant: compiled, reference; and the
+    compiled loop on the analytic plant (same trial, same Coulomb law)."""
+    from scararepro.config import load_experiment
+    from scararepro.core import engine, sim
+    from scararepro.core.metrics import iae
+
+    exp = load_experiment(PLANT_CONFIG, LOOP_OVERRIDES)
+    cfg = next(c for c in exp.trials if c.name == PLANT_TRIAL)
+    analytic = cfg.model_copy(update={"plant": cfg.plant.model_copy(update={"engine": "analytic"})})
+    assert engine.unsupported_reason(cfg) is None
+    t0 = time.perf_counter()
+    engine.simulate(with_timing(cfg, 0.01))  # load the kernel (and mujoco) once
+    load = time.perf_counter() - t0
+    runs = {"mujoco_numba": cfg, "analytic_numba": analytic}
+    times: dict[str, list[float]] = {k: [] for k in runs}
+    res = {}
+    for _ in range(REPEATS_LOOP):  # alternate, so that load hits them alike
+        for key, c in runs.items():
+            t0 = time.perf_counter()
+            res[key] = engine.simulate(c)
+            times[key].append(time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    res["mujoco_reference"] = sim.simulate(cfg)
+    times["mujoco_reference"] = [time.perf_counter() - t0]
+    med = {k: statistics.median(v) for k, v in times.items()}
+    scale = 50.0 / cfg.timing.T
+    iaes = {k: iae(r.t, np.degrees(r.e)) for k, r in res.items()}
+    names = {
+        "mujoco_numba": "MuJoCo plant, compiled loop (engine.simulate, mj_step from numba)",
+        "mujoco_reference": "MuJoCo plant, reference loop (sim.simulate, MujocoArm.step)",
+        "analytic_numba": "analytic plant, compiled loop (engine.simulate)",
+    }
+    out = {
+        "loop": f"{PLANT_CONFIG.relative_to(ROOT)}:{PLANT_TRIAL} {' '.join(LOOP_OVERRIDES)}, "
+        f"GRNN-SMC, T={cfg.timing.T:g} s, Ts={cfg.timing.Ts:g} s, end to end",
+        "kernel_load_s": round(load, 3),
+        "results": [
+            {
+                "name": names[k],
+                "s_per_50s_trial": round(med[k] * scale, 4),
+                "us_per_sample": round(med[k] / (len(res[k].t) - 1) * 1e6, 3),
+                "repeats": len(times[k]),
+                "IAE_deg_s": iaes[k],
+                "status": res[k].status,
+            }
+            for k in names
+        ],
+        "mujoco_IAE_rel_diff_compiled_vs_reference": abs(
+            iaes["mujoco_numba"] - iaes["mujoco_reference"]
+        )
+        / iaes["mujoco_reference"],
+        "mujoco_series_max_abs_diff_compiled_vs_reference": float(
+            max(
+                np.max(
+                    np.abs(getattr(res["mujoco_numba"], f) - getattr(res["mujoco_reference"], f))
+                )
+                for f in ("q", "dq", "e", "u", "delta_hat", "w_norms")
+            )
+        ),
+    }
+    w = max(len(n) for n in names.values())
+    print(f"\nclosed loop on the MuJoCo plant, {out['loop']}")
+    print(f"{'loop':<{w}}  {'s / 50 s':>9}  {'us/sample':>9}  {'IAE deg s':>10}")
+    for r in out["results"]:
+        print(
+            f"{r['name']:<{w}}  {r['s_per_50s_trial']:>9.3f}  {r['us_per_sample']:>9.3f}  "
+            f"{r['IAE_deg_s']:>10.5f}"
+        )
+    print(
+        "compiled vs reference on MuJoCo: IAE rel diff "
+        f"{out['mujoco_IAE_rel_diff_compiled_vs_reference']:.3g}, series max abs diff "
+        f"{out['mujoco_series_max_abs_diff_compiled_vs_reference']:.3g}"
+    )
     return out
 
 

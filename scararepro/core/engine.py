@@ -17,7 +17,13 @@ Python with the reference's own code and passed in as arrays:
 * the communication-fault mask, ``scenario.fault_mask``;
 * the two saturations, as compiled first-class functions: each registry entry of
   :mod:`scararepro.core.saturation` gives a scalar form that is compiled here as it is
-  (:func:`compiled_saturation`), so a newly registered saturation runs compiled too.
+  (:func:`compiled_saturation`), so a newly registered saturation runs compiled too;
+* with ``plant.engine: mujoco``, the true plant: the ``MujocoArm`` the reference builds, the
+  model after the payload change (``MujocoArm.model_for``) and MuJoCo's C ``mj_step`` as a
+  first-class function of a run-time address (:func:`mujoco_step`; docs/mujoco.md), which
+  the kernel calls in its step 5 with the models' and the data's addresses. An address is an
+  argument, never a constant of the compiled code, so ``_run`` stays cached on disk; other
+  trials pass a no-op of the same type and need no mujoco.
 
 The variants' codes come from their registries (``controllers.CONTROLLERS[...]
 .engine_code``, ``ROBUST_LAWS``, ``LAW_FORMS``, ``LOOPS``); the kernel's branches are the
