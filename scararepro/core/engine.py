@@ -1246,23 +1246,16 @@ def _no_mujoco() -> _MujocoPlant:
 
 
 def _mujoco_plant(cfg: TrialConfig, q0: np.ndarray, dq0: np.ndarray) -> _MujocoPlant:
-    """The MuJoCo arm of ``cfg`` as ``sim._TruePlant`` builds it (kind ``"mujoco"``), at
+    """The MuJoCo arm of ``cfg`` (:func:`scenario.mujoco_arm`, as ``sim._TruePlant``), at
     ``(q0, dq0)``, and the model after the payload change (:meth:`MujocoArm.model_for`)."""
-    from dataclasses import replace
+    from scararepro.core.scenario import mujoco_arm, mujoco_params
 
-    from scararepro.core.mujoco_plant import MujocoArm
-
-    pc, tm = cfg.plant, cfg.timing
-    pay = pc.payload
-    bw = pc.actuator.bandwidth
-    tc = None if bw is None else (1 / (2 * np.pi * bw[0]), 1 / (2 * np.pi * bw[1]))
-    h = tm.Ts / tm.substeps
-    p_before = replace(plant_params(cfg, pay.mass), coulomb_width=0.0)  # sim._unsmoothed
-    mj = MujocoArm(p_before, pc.link_lengths, h, actuator_tc=tc)
+    pay = cfg.plant.payload
+    mj = mujoco_arm(cfg, plant_params(cfg, pay.mass))
     mj.reset(q0, dq0)
     after = mj.model
     if pay.change is not None:
-        after = mj.model_for(replace(plant_params(cfg, pay.change.mass), coulomb_width=0.0))
+        after = mj.model_for(mujoco_params(plant_params(cfg, pay.change.mass)))
     d = mj.data
     addr = np.array([mj.model._address, after._address, d._address], dtype=np.int64)
     return _MujocoPlant(mujoco_step(), addr, d.qpos, d.qvel, d.ctrl, (mj, after))

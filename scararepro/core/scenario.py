@@ -147,6 +147,26 @@ def plant_problem(cfg: TrialConfig) -> str | None:
     return None
 
 
+def mujoco_arm(cfg: TrialConfig, p: ArmParams):
+    """The MuJoCo arm (:class:`scararepro.core.mujoco_plant.MujocoArm`) of ``cfg``'s true
+    plant ``p``: RK4 at ``Ts / substeps``, the drive's lag as MuJoCo's filter actuators, the
+    Coulomb term as the sign law (frictionloss: :func:`plant_problem` admits only
+    ``coulomb_width`` 0 or ``friction.stick`` with ``static_scale`` 1). The one builder of
+    both loops; :meth:`~scararepro.core.mujoco_plant.MujocoArm.model_for` gives the model
+    after a payload change."""
+    from scararepro.core.mujoco_plant import MujocoArm
+
+    bw = cfg.plant.actuator.bandwidth
+    tc = None if bw is None else (1 / (2 * math.pi * bw[0]), 1 / (2 * math.pi * bw[1]))
+    h = cfg.timing.Ts / cfg.timing.substeps
+    return MujocoArm(mujoco_params(p), cfg.plant.link_lengths, h, actuator_tc=tc)
+
+
+def mujoco_params(p: ArmParams) -> ArmParams:
+    """``p`` as the MuJoCo arm takes it after a payload change (the sign-law Coulomb term)."""
+    return replace(p, coulomb_width=0.0)
+
+
 def n_samples(cfg: TrialConfig) -> int:
     """Number of applied control samples ``K = round(T / Ts)``."""
     return int(round(cfg.timing.T / cfg.timing.Ts))

@@ -18,8 +18,6 @@ The scenario (true plant, sample grid, reference, fault mask, result layout) com
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 
 from scararepro.config import TrialConfig
@@ -29,6 +27,8 @@ from scararepro.core.model import ArmParams, forward_dynamics
 from scararepro.core.scenario import (
     SimResult,
     fault_mask,
+    mujoco_arm,
+    mujoco_params,
     n_samples,
     plant_params,
     plant_problem,
@@ -83,13 +83,8 @@ class _TruePlant:
         el = pc.elasticity
         self.kind = "rigid"
         if pc.engine == "mujoco":
-            from scararepro.core.mujoco_plant import MujocoArm
-
             self.kind = "mujoco"
-            bw = pc.actuator.bandwidth
-            tc = None if bw is None else (1 / (2 * np.pi * bw[0]), 1 / (2 * np.pi * bw[1]))
-            h = cfg.timing.Ts / cfg.timing.substeps
-            self.mj = MujocoArm(_unsmoothed(p), pc.link_lengths, h, actuator_tc=tc)
+            self.mj = mujoco_arm(cfg, p)
             self.mj.reset(q, dq)
             self.drive = hw.make_drive(type(pc.actuator)())  # the lag is MuJoCo's filter
         elif not el.is_off():
@@ -115,7 +110,7 @@ class _TruePlant:
         drive = self.drive
         if self.kind == "mujoco":
             if p is not self.p:
-                self.mj.set_params(_unsmoothed(p))
+                self.mj.set_params(mujoco_params(p))
             self.q, self.dq = self.mj.step(u, sub)
         elif self.kind == "elastic":
             for i in range(sub):
@@ -135,12 +130,6 @@ class _TruePlant:
                 self.q, self.dq = rk4_drive(self.q, self.dq, drive, u, i * h, h, p)
         self.p = p
         drive.end_sample(u, ts)
-
-
-def _unsmoothed(p: ArmParams) -> ArmParams:
-    """``p`` with its Coulomb term as the sign law: MuJoCo's frictionloss (scenario.plant_problem
-    admits only coulomb_width 0 or friction.stick with static_scale 1 there)."""
-    return replace(p, coulomb_width=0.0)
 
 
 def rk4_drive(q, dq, drive: hw.Drive, u, s0: float, h: float, p: ArmParams):
