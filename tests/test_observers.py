@@ -12,8 +12,17 @@ from conftest import make_trial
 from scipy import stats as st
 
 from scararepro.config import ControllerConfig, GRNNConfig, MLPConfig, RobustAdaptation
-from scararepro.core.controllers import SMC, GRNNObserver, MLPObserver
-from scararepro.core.model import forward_dynamics, nominal_params
+from scararepro.core.controllers import (
+    CONTROLLERS,
+    SMC,
+    GRNNObserver,
+    MLPObserver,
+    NoObserver,
+    loop_singular,
+    register_controller,
+    solve_loop,
+)
+from scararepro.core.model import bias, forward_dynamics, mass_matrix, nominal_params
 
 DT = 1e-3  # [s]
 
@@ -287,3 +296,143 @@ def test_mlp_hidden_layer_ascends_the_gradient_of_s_dot_delta_hat():
     j1 = float(s @ m.terms(qbar)[0])
     # first-order change DT grad2; second-order remainder O(DT^2 grad2 * curvature) ~ 1e-6
     assert j1 - j0 == pytest.approx(DT * grad2, rel=1e-2)
+
+
+# --------------------------------------------------------------------------- more oracles
+# (issue 13: each of these kills a mutant of controllers.py that the tests above let live)
+def _smc(kind="grnn", sat="sat", **ctrl):
+    c = {"kind": kind, "grnn": {"points": [1, 1, 1, 1], "chi_points": [1, 1]}}
+    c.update(ctrl)
+    cfg = ControllerConfig.model_validate(c)
+    return SMC(cfg, sat, -np.ones(4), np.ones(4))
+
+
+def test_the_non_adaptive_smc_estimates_nothing():
+    obs = NoObserver()
+    obs.update(np.ones(2), np.ones(4), np.ones(2), DT)
+    a, b = obs.terms(np.ones(4))
+    assert not a.any() and not b.any() and obs.weight_norms() == (0.0, 0.0)
+    co = _smc("smc").step(np.zeros(2), np.zeros(2), np.zeros(2), np.ones(2), np.ones(2), DT)
+    assert not co.delta_hat.any()
+
+
+def test_register_controller_adds_an_entry_and_refuses_a_second_one():
+    factory = lambda cfg, lo, hi: NoObserver()  # noqa: E731
+    try:
+        entry = register_controller("_test_kind", factory, "grnn", 7, "for a test")
+        assert CONTROLLERS["_test_kind"] is entry
+        assert (entry.name, entry.factory, entry.section) == ("_test_kind", factory, "grnn")
+        assert (entry.engine_code, entry.description) == (7, "for a test")
+        with pytest.raises(ValueError, match="'_test_kind' is already registered"):
+            register_controller("_test_kind", factory)
+        assert CONTROLLERS["_test_kind"] is entry  # not overwritten
+    finally:
+        CONTROLLERS.pop("_test_kind", None)
+    plain = register_controller("_test_kind2", factory)
+    CONTROLLERS.pop("_test_kind2")
+    assert (plain.section, plain.engine_code, plain.description) == (None, None, "")
+
+
+def test_deadzone_adapts_on_its_edge():
+    """The zone is the open set max |r| < d0: at max |r| = d0 exactly the weights move."""
+    smc = _smc(robust={"kind": "deadzone", "d0": 0.25}, gains={"b3": 1.0, "b4": 0.0})
+    z = np.zeros(2)
+    smc.step(z, z, z, z, np.array([0.25, -0.125]), DT)  # e = 0: r = de exactly
+    # one-neuron GRNN: W_MN = DT b3 sat(b2 r); b2 = 5 (default): sat(1.25, -0.625)
+    np.testing.assert_allclose(smc.observer.w_mn[0], DT * np.array([1.0, -0.625]), rtol=1e-15)
+
+
+def test_loop_is_solved_when_the_determinant_equals_the_threshold():
+    """|det(I + M^ B)| < 0.1 is refused; det = 0.1 exactly (here 0.25 * 0.4) is solved."""
+    m, b = np.eye(2), np.diag([-0.75, -0.6])
+    assert not loop_singular(m, b)
+    np.testing.assert_allclose(solve_loop(m, b, np.array([1.0, 2.0])), [4.0, 5.0], rtol=1e-14)
+    assert loop_singular(m, np.diag([-0.75, -0.61]))  # det 0.0975
+
+
+def test_diagonal_input_coupling_uses_only_the_diagonal_weights():
+    obs = _grnn(points=(1, 1, 1, 1), chi=(1, 1), input_coupling="diagonal")
+    obs.w_m[:] = [[[1.0, 2.0], [3.0, 4.0]]]  # e.g. weights carried over from a full run
+    _, b = obs.terms(np.zeros(4))
+    np.testing.assert_array_equal(b, [[1.0, 0.0], [0.0, 4.0]])
+
+
+def test_mlp_scales_a_constant_coordinate_by_the_range_floor():
+    """A coordinate with zero span is scaled by half of RANGE_FLOOR (0.05), not by 1/0."""
+    lo, hi = np.array([-1.0, 0.3, -2.0, -1.0]), np.array([1.0, 0.3, 2.0, 1.0])
+    cfg = MLPConfig(hidden=3, hidden_gain=0.0, feature_scaling="none", seed=1)
+    m = MLPObserver(cfg, lo, hi, 1.0, 0.0)
+    qbar = np.array([0.5, 0.32, 1.0, 0.0])
+    x = np.array([0.5, 0.02 / 0.05, 0.5, 0.0])  # by hand: (qbar - mid) / half
+    h = np.tanh(m.w1 @ x + m.c)
+    np.testing.assert_allclose(m.terms(qbar)[0], 0.0)
+    m.update(np.array([1.0, 0.0]), qbar, np.zeros(2), DT)
+    np.testing.assert_allclose(m.wa[:, 0], DT * h, rtol=1e-12)
+
+
+def test_mlp_output_weights_follow_the_sigma_and_emod_laws():
+    lo, hi = -np.ones(4), np.ones(4)
+    cfg = MLPConfig(hidden=3, hidden_gain=0.0, feature_scaling="none", seed=2)
+    sig = MLPObserver(cfg, lo, hi, 3.0, 0.5, RobustAdaptation(kind="sigma", sigma=2.0))
+    sig.wa[:] = 1.0
+    sig.wb[:] = -2.0
+    for _ in range(50):  # s = 0: only the leakage acts, W_{k+1} = (1 - DT gain sigma) W_k
+        sig.update(np.zeros(2), np.zeros(4), np.ones(2), DT)
+    np.testing.assert_allclose(sig.wa, (1 - DT * 3.0 * 2.0) ** 50, rtol=1e-12)
+    np.testing.assert_allclose(sig.wb, -2.0 * (1 - DT * 0.5 * 2.0) ** 50, rtol=1e-12)
+    emo = MLPObserver(cfg, lo, hi, 3.0, 0.5, RobustAdaptation(kind="emod", nu=4.0))
+    emo.wa[:] = 1.0
+    emo.wb[:] = -2.0
+    qbar, s, u = np.array([0.1, 0.2, -0.3, 0.4]), np.array([0.3, -0.4]), np.array([1.0, 2.0])
+    h = np.tanh(emo.w1 @ qbar + emo.c)  # range [-1, 1]: x = qbar
+    emo.update(s, qbar, u, DT)
+    # W += DT gain (regressor s - nu ||s|| W), ||s|| = 0.5
+    wa = 1.0 + DT * 3.0 * (np.outer(h, s) - 4.0 * 0.5 * 1.0)
+    wb = -2.0 + DT * 0.5 * (np.einsum("k,i,j->kij", h, s, u) + 4.0 * 0.5 * 2.0)
+    np.testing.assert_allclose(emo.wa, wa, rtol=1e-12)
+    np.testing.assert_allclose(emo.wb, wb, rtol=1e-12)
+
+
+def test_adaptation_signal_sin_atan_drives_the_laws_whatever_the_saturation():
+    gains = {"b2": 2.0, "b3": 1.0, "b4": 0.0}
+    z, de = np.zeros(2), np.array([1.0, -0.25])  # e = 0: r = de, b2 r = (2, -0.5)
+    own = _smc(sat="sat", gains=gains)
+    own.step(z, z, z, z, de, DT)
+    np.testing.assert_allclose(own.observer.w_mn[0], DT * np.array([1.0, -0.5]), rtol=1e-15)
+    sa = _smc(sat="sat", gains=gains, adaptation_signal="sin_atan")
+    sa.step(z, z, z, z, de, DT)
+    x = np.array([2.0, -0.5])
+    np.testing.assert_allclose(sa.observer.w_mn[0], DT * x / np.sqrt(1 + x * x), rtol=1e-14)
+
+
+def test_loop_previous_takes_delta_hat_from_the_previous_u():
+    """loop = previous: u_k = v_k - M^ (a_k + B_k u_{k-1}), u_{-1} = 0; one-neuron GRNN."""
+    gains = {"alpha": 1.0, "b1": 2.0, "b2": 1.0, "xi": 0.0, "b3": 10.0, "b4": 3.0}
+    smc = _smc(sat="sat", gains=gains, loop="previous", law_form="textbook")
+    p = nominal_params("printed")
+    rng = np.random.default_rng(4)
+    u_prev, w_a, w_b = np.zeros(2), np.zeros(2), np.zeros((2, 2))
+    for _ in range(5):
+        q, dq, ddq, e, de = (rng.uniform(-0.5, 0.5, 2) for _ in range(5))
+        co = smc.step(q, dq, ddq, e, de, DT)
+        r = de + e
+        acc = ddq - 2.0 * np.clip(r, -1, 1) - de  # textbook: also - alpha de
+        v = bias(q, dq, p) + mass_matrix(q, p) @ acc
+        dhat = w_a + w_b @ u_prev
+        u = v - mass_matrix(q, p) @ dhat
+        np.testing.assert_allclose(co.delta_hat, dhat, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(co.u, u, rtol=1e-12, atol=1e-15)
+        assert not co.loop_fallback
+        s = np.clip(r, -1, 1)
+        w_a, w_b = w_a + DT * 10.0 * s, w_b + DT * 3.0 * np.outer(s, u)
+        u_prev = u
+    assert np.abs(w_b).max() > 1e-3  # B u_{k-1} did contribute
+
+
+def test_on_the_sliding_surface_the_switching_term_vanishes():
+    """r = 0 with xi > 0: xi sign(0) = 0, so u = N^ + M^ ddq_ref (no observer)."""
+    smc = _smc("smc", gains={"xi": 3.0})
+    q, dq, ddq, z = np.array([0.4, -0.3]), np.array([0.2, 0.1]), np.array([1.0, -2.0]), np.zeros(2)
+    p = nominal_params("printed")
+    co = smc.step(q, dq, ddq, z, z, DT)
+    np.testing.assert_allclose(co.u, bias(q, dq, p) + mass_matrix(q, p) @ ddq, rtol=1e-14)

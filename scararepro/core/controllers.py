@@ -92,7 +92,7 @@ def _step_emod(w: np.ndarray, step: np.ndarray, gain: float, dt: float, rb, s) -
 def _step_projection(w: np.ndarray, step: np.ndarray, gain: float, dt: float, rb, s) -> None:
     w += step
     n = float(np.linalg.norm(w))
-    if n > rb.bound:
+    if n > rb.bound:  # pragma: no mutate
         w *= rb.bound / n
 
 
