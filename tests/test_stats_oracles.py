@@ -3,13 +3,25 @@ here, n = 2 and zero-spread samples, and the degrees of freedom of TOST."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import warnings
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy import stats as st
 
-from scararepro.core.stats import cohen_dz, holm, mean_ci, paired_test, tost_p
+from scararepro.core.stats import (
+    bootstrap_mean_ci,
+    cohen_dz,
+    holm,
+    mean_ci,
+    paired_frame,
+    paired_test,
+    pairwise,
+    tost_p,
+)
 
 # Same formulas evaluated by another route (scipy's t distribution vs ours): agreement to
 # ~1e-15 relative; 1e-12 allows for the ppf/sf root-finding differing in the last bits.
@@ -150,3 +162,150 @@ def test_holm_single_and_ties():
     assert holm([0.2]) == [0.2]  # a family of one is not adjusted
     # ties: 3 * 0.01 and 2 * 0.01, the second carried up to 0.03 by the monotone max
     assert holm([0.01, 0.01, 0.5]) == pytest.approx([0.03, 0.03, 0.5])
+
+
+# --------------------------------------------------------------------------- issue 13
+# Each test below kills mutants of stats.py that the tests above let live.
+def test_mean_ci_keeps_n_sd_and_level_in_every_branch():
+    empty = mean_ci([], 0.9)
+    assert empty.n == 0 and empty.level == 0.9
+    assert all(math.isnan(v) for v in (empty.mean, empty.low, empty.high, empty.sd))
+    one = mean_ci([2.5], 0.8)
+    assert one.n == 1 and one.level == 0.8 and math.isnan(one.sd)
+    full = mean_ci([1.0, 2.0, 6.0], 0.9)
+    assert full.n == 3 and full.level == 0.9 and full.sd == pytest.approx(math.sqrt(7.0))
+
+
+def test_bootstrap_of_two_values_is_their_range():
+    """n = 2: a resample's mean is x0, the midpoint or x1 with probabilities 1/4, 1/2, 1/4,
+    so the 95 % percentile interval is [x0, x1] and the 40 % one (quantiles 0.3 and 0.7) is
+    the midpoint; with 2000 resamples each count is within 6 sd of its expectation."""
+    ci = bootstrap_mean_ci([1.0, 4.0])
+    assert (ci.mean, ci.low, ci.high, ci.n, ci.level) == (2.5, 1.0, 4.0, 2, 0.95)
+    assert ci.sd == pytest.approx(3.0 / math.sqrt(2.0), rel=REL)
+    mid = bootstrap_mean_ci([1.0, 4.0], level=0.4)
+    assert (mid.low, mid.high, mid.level) == (2.5, 2.5, 0.4)
+
+
+def test_bootstrap_small_samples_fall_back_to_the_t_interval():
+    one = bootstrap_mean_ci([3.0])
+    assert one.mean == 3.0 and one.n == 1 and math.isnan(one.low) and math.isnan(one.high)
+
+
+def test_bootstrap_matches_scipy_percentile_bootstrap_and_the_normal_interval():
+    x = np.random.default_rng(5).gamma(2.0, 1.0, 60)
+    ours = bootstrap_mean_ci(x, level=0.9)
+    ref = st.bootstrap(
+        (x,), np.mean, confidence_level=0.9, n_resamples=20_000, method="percentile", rng=1
+    ).confidence_interval
+    # Monte Carlo error of a 5 % quantile of 2000 resampled means: ~0.05 of the half-width
+    # (sqrt(p(1-p)/R) / density); 0.15 is three of those, combined with scipy's
+    half = 0.5 * (ref.high - ref.low)
+    assert ours.low == pytest.approx(ref.low, abs=0.15 * half)
+    assert ours.high == pytest.approx(ref.high, abs=0.15 * half)
+    # and the plug-in normal interval mean +- z sd_pop / sqrt(n), to 15 % of its half-width
+    h = st.norm.ppf(0.95) * x.std(ddof=0) / math.sqrt(x.size)
+    assert ours.high - ours.low == pytest.approx(2 * h, rel=0.15)
+    assert ours.mean == pytest.approx(x.mean(), rel=1e-15) and ours.sd == pytest.approx(
+        x.std(ddof=1), rel=REL
+    )
+    # deterministic (seeded), and another seed draws other resamples
+    assert bootstrap_mean_ci(x, level=0.9) == ours
+    assert bootstrap_mean_ci(x, level=0.9, seed=1) != ours
+
+
+def test_bootstrap_default_level_is_95_percent():
+    x = np.random.default_rng(6).normal(0.0, 1.0, 40)
+    assert bootstrap_mean_ci(x).level == 0.95
+    assert bootstrap_mean_ci(x) == bootstrap_mean_ci(x, level=0.95)
+
+
+def test_tost_zero_spread_on_the_margin_is_not_equivalent():
+    # the hypothesis is -margin < mean < margin (open): a mean on the margin is not inside
+    assert tost_p([0.05, 0.05], 0.05) >= 0.05
+    assert tost_p([-0.05, -0.05, -0.05], 0.05) >= 0.05
+
+
+def test_holm_reads_missing_p_values_given_as_none():
+    # p-values read back from JSON can be null: treated as nan (kept, not counted)
+    out = holm([0.01, None, 0.04])
+    assert out[0] == pytest.approx(0.02) and math.isnan(out[1]) and out[2] == pytest.approx(0.04)
+
+
+def test_paired_test_as_dict_has_every_field_and_the_verdict():
+    r = paired_test([1.0, 2.0, 4.0], [1.001, 2.002, 4.004])
+    d = r.as_dict()
+    assert d["equivalent"] is True and d["n"] == 3 and d["margin"] == 0.05
+    assert set(d) == {f.name for f in dataclasses.fields(r)} | {"equivalent"}
+
+
+def test_paired_test_uses_the_level_and_margin_given():
+    x = np.array([10.0, 11.0, 9.0, 12.0, 10.5])
+    y = np.array([10.4, 10.9, 9.6, 12.8, 10.2])
+    r = paired_test(x, y, level=0.8, margin=0.2)
+    d, rel = y - x, y / x - 1
+    lo, hi = st.t.interval(0.8, 4, loc=d.mean(), scale=st.sem(d))
+    assert (r.diff_low, r.diff_high) == (pytest.approx(lo, rel=REL), pytest.approx(hi, rel=REL))
+    lo, hi = st.t.interval(0.8, 4, loc=rel.mean(), scale=st.sem(rel))
+    assert (r.rel_low, r.rel_high) == (pytest.approx(lo, rel=REL), pytest.approx(hi, rel=REL))
+    assert r.margin == 0.2 and r.p_tost == pytest.approx(_tost_scipy(rel, 0.2), rel=REL)
+
+
+def test_paired_test_identical_pairs_of_two():
+    r = paired_test([1.0, 2.0], [1.0, 2.0])
+    assert (r.t, r.p_t, r.p_wilcoxon, r.n) == (0.0, 1.0, 1.0, 2)
+
+
+def test_paired_test_leaves_non_positive_x_out_of_the_relative_part_only():
+    x, y = np.array([0.0, -1.0, 1.0, 2.0, 4.0]), np.array([0.5, -0.5, 1.1, 2.2, 4.6])
+    r = paired_test(x, y)
+    rel = np.array([0.1, 0.1, 0.15])  # pairs 3-5: y/x - 1 by hand
+    lo, hi = st.t.interval(0.95, 2, loc=rel.mean(), scale=st.sem(rel))
+    assert r.rel_mean == pytest.approx(rel.mean(), rel=1e-12)
+    assert (r.rel_low, r.rel_high) == (pytest.approx(lo, rel=1e-9), pytest.approx(hi, rel=1e-9))
+    assert r.n == 5 and r.mean_diff == pytest.approx(np.mean(y - x), rel=1e-12)
+
+
+def test_paired_test_degenerate_inputs_are_silent():
+    """Zero spread and empty samples take their own branches, without numpy/scipy warnings
+    (catastrophic cancellation in the t-test, mean of an empty slice)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        c = paired_test([1.0, 2.0, 4.0], [0.5, 1.5, 3.5])
+        e = paired_test([], [])
+    assert c.t == -math.inf and c.p_t == 0.0
+    assert e.n == 0 and math.isnan(e.mean_x) and math.isnan(e.mean_y) and math.isnan(e.t)
+
+
+def _tidy(levels_values, seeds):
+    return pd.DataFrame(
+        [
+            {"seed": int(s), "lev": lev, "IAE": float(v)}
+            for lev, vals in levels_values.items()
+            for s, v in zip(seeds, vals, strict=True)
+        ]
+    )
+
+
+def test_paired_frame_drops_incomplete_pairs_and_keeps_the_first_duplicate():
+    df = _tidy({"a": [1.0, 2.0, 3.0], "b": [1.5, 2.5, 3.5]}, [0, 1, 2])
+    df = df[~((df.lev == "b") & (df.seed == 1))]  # seed 1 diverged for b: no pair
+    dup = pd.DataFrame([{"seed": 0, "lev": "a", "IAE": 99.0}])  # a repeated row comes second
+    wide = paired_frame(pd.concat([df, dup], ignore_index=True), "lev", "IAE", ["seed"])
+    assert list(wide.index) == [0, 2] and list(wide.columns) == ["a", "b"]
+    assert wide.loc[0, "a"] == 1.0 and wide.loc[2, "b"] == 3.5
+
+
+def test_pairwise_margin_wilcoxon_holm_and_level_order():
+    seeds = np.arange(8)
+    base = np.random.default_rng(7).uniform(1.0, 2.0, 8)
+    noise = np.random.default_rng(8).normal(0.0, 0.01, (3, 8))
+    df = _tidy(
+        {10: base * (1.15 + noise[0]), 2: base * (1 + noise[1]), 5: base * (1.1 + noise[2])}, seeds
+    )
+    comps = pairwise(df, "lev", "IAE", ["seed"], margin=0.3)
+    # levels in the order of their str: "10" < "2" < "5"
+    assert [(c.a, c.b) for c in comps] == [("10", "2"), ("10", "5"), ("2", "5")]
+    assert all(c.test.margin == 0.3 and c.test.equivalent for c in comps)  # 15 % < 30 %
+    raw = [c.test.p_wilcoxon for c in comps]
+    assert [c.p_wilcoxon_holm for c in comps] == pytest.approx(_holm_by_definition(raw))
