@@ -188,8 +188,9 @@ def test_bootstrap_of_two_values_is_their_range():
 
 
 def test_bootstrap_small_samples_fall_back_to_the_t_interval():
-    one = bootstrap_mean_ci([3.0])
+    one = bootstrap_mean_ci([3.0], level=0.8)
     assert one.mean == 3.0 and one.n == 1 and math.isnan(one.low) and math.isnan(one.high)
+    assert one.level == 0.8
 
 
 def test_bootstrap_matches_scipy_percentile_bootstrap_and_the_normal_interval():
@@ -273,7 +274,9 @@ def test_paired_test_degenerate_inputs_are_silent():
         warnings.simplefilter("error")
         c = paired_test([1.0, 2.0, 4.0], [0.5, 1.5, 3.5])
         e = paired_test([], [])
+        two = paired_test([1.0, 2.0], [1.5, 2.2])  # n = 2: no "degrees of freedom <= 0"
     assert c.t == -math.inf and c.p_t == 0.0
+    assert two.t == pytest.approx(st.ttest_rel([1.5, 2.2], [1.0, 2.0]).statistic, rel=REL)
     assert e.n == 0 and math.isnan(e.mean_x) and math.isnan(e.mean_y) and math.isnan(e.t)
 
 
