@@ -141,3 +141,108 @@ def test_mean_error_norm_on_uneven_sampling_is_the_time_average():
     # IAE over the same samples: 1 + 3 * (2 - 1) = 4 minus the same sliver
     assert out["IAE"] == pytest.approx(4.0, abs=2e-6)
     assert out["rms_e1"] == pytest.approx(np.sqrt((1 + 9) / 2), abs=1e-5)
+
+
+# --------------------------------------------------------------------------- issue 13
+# Short series, the chattering index's window and skip, the defaults: hand-computed values.
+def test_a_single_sample_has_zero_integrals_and_duration():
+    e = np.array([[0.3, -0.4]])  # ||e|| = 0.5 rad
+    out = metrics.compute(np.array([3.0]), e, np.array([[1.0, 2.0]]), units="rad")
+    for k in ("IAE", "ITAE", "duration", "IAE_1", "rms_e1", "rms_e2", "tv_u1_per_s"):
+        assert out[k] == 0.0, k
+    assert out["u_sq_integral"] == 0.0 and out["chatter_pct_u1"] == 0.0
+    assert out["e_norm_mean"] == pytest.approx(0.5) and out["e_norm_max"] == pytest.approx(0.5)
+    assert np.isnan(out["ITAE_over_IAE"])  # IAE = 0
+
+
+def test_two_samples_half_a_second_apart_starting_late():
+    """t = (2, 2.5): every integral is one trapezoid, by hand."""
+    t = np.array([2.0, 2.5])
+    e = np.array([[0.1, 0.0], [0.3, 0.0]])
+    u = np.array([[1.0, 0.0], [3.0, 0.0]])
+    out = metrics.compute(t, e, u, units="rad")
+    assert out["duration"] == 0.5
+    assert out["IAE"] == pytest.approx(0.5 * (0.1 + 0.3) / 2, rel=1e-12)  # 0.1
+    assert out["ITAE"] == pytest.approx(0.5 * (2.0 * 0.1 + 2.5 * 0.3) / 2, rel=1e-12)
+    assert out["ITAE_over_IAE"] == pytest.approx(2.375, rel=1e-12)
+    assert out["e_norm_mean"] == pytest.approx(0.2, rel=1e-12)  # IAE / duration
+    assert out["rms_e1"] == pytest.approx(np.sqrt(0.05), rel=1e-12)  # (0.01 + 0.09) / 2
+    assert out["tv_u1_per_s"] == pytest.approx(4.0, rel=1e-12)  # |3 - 1| / 0.5
+    assert out["u_sq_integral"] == pytest.approx(2.5, rel=1e-12)
+    assert out["chatter_pct_u2"] == 0.0  # u2 = 0: max |u2| = 0
+
+
+def test_itae_over_iae_is_the_error_weighted_mean_time():
+    t = np.linspace(0.0, 1.0, 101)
+    e = np.stack([np.full_like(t, 0.5), np.zeros_like(t)], axis=1)  # constant |e|
+    out = metrics.compute(t, e, np.zeros_like(e), units="rad")
+    assert out["ITAE_over_IAE"] == pytest.approx(0.5, rel=1e-12)  # mean of t over [0, 1]
+
+
+def _chatter_series():
+    """t = 0, .5, 1, 1.5; u1 = (0, 0, 4, 0); window 1 s = 2 samples: half-width 1.
+
+    Centred means by hand: (0, 4/3, 4/3, 0) (the ends shrink to one sample), so
+    |u - mean| = (0, 4/3, 8/3, 0) and max |u1| = 4."""
+    t = np.array([0.0, 0.5, 1.0, 1.5])
+    u = np.stack([np.array([0.0, 0.0, 4.0, 0.0]), np.zeros(4)], axis=1)
+    return t, np.zeros_like(u), u
+
+
+def test_chatter_index_skips_the_first_chatter_skip_seconds():
+    t, e, u = _chatter_series()
+    out = metrics.compute(t, e, u, units="rad", chatter_window=1.0, chatter_skip=1.0)
+    # t >= 1 keeps (8/3, 0): the 99th percentile, linear between the sorted pair, 0.99 * 8/3
+    assert out["chatter_pct_u1"] == pytest.approx(100 * 0.99 * (8 / 3) / 4, rel=1e-12)
+    assert out["chatter_pct_u2"] == 0.0
+    # a skip longer than the trial keeps every sample: sorted (0, 0, 4/3, 8/3), P99 at
+    # position 2.97: 4/3 + 0.97 * 4/3
+    out = metrics.compute(t, e, u, units="rad", chatter_window=1.0, chatter_skip=10.0)
+    assert out["chatter_pct_u1"] == pytest.approx(100 * 1.97 * (4 / 3) / 4, rel=1e-12)
+
+
+def test_a_window_of_one_sample_sees_no_chattering():
+    t, e, u = _chatter_series()
+    out = metrics.compute(t, e, u, units="rad", chatter_window=0.6, chatter_skip=0.0)
+    assert out["chatter_pct_u1"] == 0.0  # round(0.6 / 0.5) = 1 sample: no averaging
+
+
+def test_moving_average_by_hand():
+    x = np.array([0.0, 1.0, 0.0, 1.0, 0.0])[:, None]
+    # window 2 or 3: half-width 1 inside, 0 at the two ends
+    for window in (2, 3):
+        np.testing.assert_allclose(
+            metrics.moving_average(x, window).ravel(), [0, 1 / 3, 2 / 3, 1 / 3, 0], rtol=1e-15
+        )
+    # window 1 is the signal itself, exactly (no cumulative-sum roundoff)
+    big = np.array([[1e20], [1.0], [-1e20], [3.0]])
+    assert np.array_equal(metrics.moving_average(big, 1), big)
+
+
+def test_defaults_are_degrees_a_20_ms_window_and_a_1_s_skip():
+    """The defaults, against values computed by hand: IAE in degrees, and a dither that
+    lives only in [1, 2) s, seen by the index only with the 1 s skip and the 20 ms window."""
+    ts, amp, dither = 1e-3, 10.0, 1.5
+    t = np.arange(0, 3001) * ts
+    e = np.stack([np.full_like(t, 0.01), np.zeros_like(t)], axis=1)  # rad
+    clean = amp * np.sin(2 * np.pi * t)
+    on = (t >= 1.0) & (t < 2.0)
+    u = np.stack([clean + on * dither * (-1.0) ** np.arange(len(t)), clean], axis=1)
+    out = metrics.compute(t, e, u)
+    assert out["IAE"] == pytest.approx(0.01 * 180 / np.pi * 3.0, rel=1e-12)
+    half = 10  # 20 ms / 1 ms = 20 samples: half-width 10, 21-sample centred mean
+    resid = 100 * (1 - np.mean(np.cos(2 * np.pi * ts * np.arange(-half, half + 1))))
+    expected = 100 * dither * (1 - 1 / (2 * half + 1)) / (amp + dither)
+    assert out["chatter_pct_u1"] == pytest.approx(expected, abs=resid * 1.5)
+    assert out["chatter_pct_u2"] < 0.1  # the clean sinusoid: its residual only
+
+
+def test_compute_for_passes_every_metrics_setting():
+    from scararepro.config import MetricsConfig
+
+    t, e, u = _chatter_series()
+    e = e + np.array([0.2, 0.0])  # |e1| = 0.2 rad over 1.5 s
+    cfg = MetricsConfig(units="rad", chatter_window=1.0, chatter_skip=1.0)
+    out = metrics.compute_for(cfg, t, e, u)
+    assert out["IAE"] == pytest.approx(0.3, rel=1e-12)  # rad, not deg
+    assert out["chatter_pct_u1"] == pytest.approx(100 * 0.99 * (8 / 3) / 4, rel=1e-12)
