@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -115,3 +117,39 @@ def test_pointwise_order_sat_tanh_sin_atan(x):
     sat, tanh, sa = (float(SATURATIONS[k](a)) for k in ("sat", "tanh", "sin_atan"))
     assert sat >= tanh - 1e-15
     assert tanh >= sa - 1e-15
+
+
+# --------------------------------------------------------------------------- issue 13
+@pytest.mark.parametrize("name", NAMES)
+def test_scalar_form_at_the_infinities(name):
+    scalar = SATURATIONS[name].scalar
+    assert scalar(np.inf) == 1.0 and scalar(-np.inf) == -1.0
+
+
+def test_sin_atan_at_the_infinities_is_silent():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # inf / inf is replaced, not warned about
+        y = saturation.sin_atan(np.array([-np.inf, np.inf]))
+    np.testing.assert_array_equal(y, [-1.0, 1.0])
+
+
+def test_register_keeps_name_scalar_and_the_empty_default_description():
+    soft = lambda x: x / (1.0 + abs(x))  # noqa: E731
+    try:
+        entry = register("_test_soft", scalar=soft)
+        assert entry.name == "_test_soft" and entry.scalar is soft and entry.description == ""
+        # the derived numpy form declares float output: it also takes an empty array
+        out = entry(np.array([]))
+        assert out.shape == (0,) and out.dtype == float
+    finally:
+        SATURATIONS.pop("_test_soft", None)
+
+
+def test_descriptions_view_lists_every_entry_and_tolerates_a_bare_function():
+    assert list(saturation.DESCRIPTIONS) == list(SATURATIONS)
+    assert len(saturation.DESCRIPTIONS) == len(SATURATIONS)
+    try:  # an older caller's entry: a plain function, without a description
+        SATURATIONS["_test_bare"] = np.tanh  # type: ignore[assignment]
+        assert saturation.DESCRIPTIONS["_test_bare"] == ""
+    finally:
+        SATURATIONS.pop("_test_bare", None)
