@@ -7,7 +7,12 @@ import pytest
 
 from scararepro.config import CartesianLissajous, JointLissajous
 from scararepro.core.model import forward_kinematics
-from scararepro.core.trajectories import inverse_kinematics, reference, reference_range
+from scararepro.core.trajectories import (
+    inverse_kinematics,
+    reference,
+    reference_range,
+    unreachable,
+)
 
 SMOOTH = {"smooth_start": {"duration": 1.5}}
 CASES = {
@@ -114,3 +119,92 @@ def test_reference_range_brackets_the_reference():
     np.testing.assert_allclose(hi[:2], np.asarray(trj.centre) + trj.amplitude, atol=1e-5)
     aw = np.asarray(trj.amplitude) * trj.omega
     np.testing.assert_allclose(hi[2:], aw, rtol=1e-5)
+
+
+# --------------------------------------------------------------------------- issue 13
+LINKS = (0.5, 0.25)  # reach 0.25 m <= |p| <= 0.75 m, both exact in binary
+
+
+def _cart(centre, amplitude, phase=(0.0, 0.0), omega=(1.0, 1.0)):
+    return CartesianLissajous(
+        space="cartesian",
+        centre=centre,
+        amplitude=amplitude,
+        omega=omega,
+        phase=phase,
+        link_lengths=LINKS,
+    )
+
+
+def test_unreachable_names_the_first_sample_out_of_reach():
+    """x = 0.6 + 0.2 sin t leaves |p| <= 0.75 when sin t > 0.75, i.e. after
+    asin(0.75) = 0.848 s: at Ts = 0.01 the first sample out is t = 0.85 s."""
+    assert np.sin(0.84) < 0.75 < np.sin(0.85)  # (the premise, by numpy)
+    trj = _cart((0.6, 0.0), (0.2, 0.0))
+    assert unreachable(trj, 0.84, 0.01) is None  # the last sample in reach is the last one
+    r = 0.6 + 0.2 * np.sin(0.85)
+    assert unreachable(trj, 0.85, 0.01) == (
+        f"the tip leaves the arm's reach 0.25 m <= |p| <= 0.75 m (|p| = {r:.3g} m at t = 0.85 s)"
+    )
+    # inside the inner radius: x = 0.3 - 0.2 sin t < 0.25 after asin(0.25) = 0.2527 s
+    inner = unreachable(_cart((0.3, 0.0), (0.2, 0.0), phase=(np.pi, 0.0)), 1.0, 0.01)
+    assert inner is not None and inner.endswith(
+        f"(|p| = {0.3 - 0.2 * np.sin(0.26):.3g} m at t = 0.26 s)"
+    )
+
+
+def test_a_joint_or_default_cartesian_reference_is_reachable():
+    assert unreachable(JointLissajous(), 5.0, 0.01) is None
+    assert unreachable(CartesianLissajous(space="cartesian"), 10.0, 0.01) is None
+
+
+@pytest.mark.parametrize(("centre", "phase"), [(0.625, np.pi / 2), (0.375, -np.pi / 2)])
+def test_the_reach_boundary_itself_is_a_singularity_not_out_of_reach(centre, phase):
+    """At |p| = l1 + l2 (stretched) or |l1 - l2| (folded) the arm still reaches the point,
+    with sin(q2) = 0: the singularity message, not the reach one (t = 0: x = 0.75 or 0.25
+    exactly, cos(q2) = +-1 exactly)."""
+    trj = _cart((centre, 0.0), (0.125, 0.0), phase=(phase, 0.0))
+    assert unreachable(trj, 0.1, 0.01) == (
+        "Cartesian reference passes through a kinematic singularity"
+    )
+
+
+def test_ik_refuses_a_point_just_outside_and_defaults_to_elbow_up():
+    with pytest.raises(ValueError, match="^Cartesian reference leaves the reachable workspace$"):
+        inverse_kinematics(np.array([[0.76, 0.0]]), LINKS)  # cos(q2) = 1.06
+    q = inverse_kinematics(np.array([[0.5, 0.2]]), LINKS)
+    assert q[0, 1] > 0  # elbow up
+    # by hand, law of cosines: cos(q2) = (0.29 - 0.3125) / 0.25 = -0.09
+    assert q[0, 1] == pytest.approx(np.arccos(-0.09), rel=1e-14)
+
+
+def test_before_a_smooth_start_the_reference_rests_at_the_centre():
+    trj = CASES["joint-smooth"]
+    q, dq, ddq = reference(trj, np.array([-0.5, -0.01]))
+    np.testing.assert_array_equal(q, [trj.centre, trj.centre])
+    assert not dq.any() and not ddq.any()
+
+
+def _range_by_hand(c, a, w, ph, span, n=2001):
+    t = np.linspace(0.0, span, n)[:, None]
+    c, a, w, ph = (np.asarray(v) for v in (c, a, w, ph))
+    x = np.hstack([c + a * np.sin(w * t + ph), a * w * np.cos(w * t + ph)])
+    return x.min(axis=0), x.max(axis=0)
+
+
+@pytest.mark.parametrize(
+    ("omega", "T", "span"),
+    [
+        ((0.5, -2.0), 1.0, 4 * np.pi),  # the slowest |w| sets the window: 2 pi / 0.5
+        ((0.0, 2.0), 1.0, np.pi),  # a zero frequency is left out
+        ((0.0, 0.0), 3.0, 3.0),  # no frequency: the trial's length
+        ((3.0, 4.0), 10.0, 10.0),  # a long trial keeps its own length
+    ],
+)
+def test_reference_range_samples_the_window_by_hand(omega, T, span):
+    c, a, ph = (0.1, -0.2), (0.3, 0.2), (0.4, 1.0)
+    trj = JointLissajous(centre=c, amplitude=a, omega=omega, phase=ph)
+    lo, hi = reference_range(trj, T)
+    want_lo, want_hi = _range_by_hand(c, a, omega, ph, span)
+    np.testing.assert_allclose(lo, want_lo, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(hi, want_hi, rtol=1e-12, atol=1e-15)
