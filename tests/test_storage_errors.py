@@ -251,7 +251,10 @@ def test_a_failed_swap_puts_the_old_trial_back(tmp_path, monkeypatch):
     with pytest.raises(Boom):
         write_trial(trial, pd.DataFrame({"x": [2.0]}), {**METRICS, "IAE": 9.0})
     # between the renames the old trial sat in .t1.<random>.trash, the new in .t1.<r>.tmp
-    assert [re.sub(r"^\.t1\.[^.]+\.", ".t1.*.", n) for n in seen] == [".t1.*.tmp", ".t1.*.trash"]
+    assert sorted(re.sub(r"^\.t1\.[^.]+\.", ".t1.*.", n) for n in seen) == [
+        ".t1.*.tmp",
+        ".t1.*.trash",
+    ]
     assert (trial / "metrics.json").read_bytes() == old
     assert os.listdir(tmp_path) == ["t1"]
 
