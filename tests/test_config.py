@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
 import re
 from pathlib import Path
 
@@ -196,3 +198,256 @@ def test_T_must_be_a_whole_number_of_samples(tmp_path):
     f.write_text("experiment: x\ntrials:\n  - name: a\n    timing: {T: 0.0105, Ts: 0.001}\n")
     with pytest.raises(ConfigError, match=r"trials\[0\]\.timing.*whole number of samples"):
         load_experiment(f)
+
+
+# --------------------------------------------------------------------------- issue 13
+# Every error path of the loader, with its whole one-line message written out by hand.
+TOP = "['defaults', 'description', 'experiment', 'sweep', 'trials']"
+
+
+def _message(tmp_path, text, overrides=None):
+    path = tmp_path / "e.yaml"
+    path.write_bytes(text.encode())
+    with pytest.raises(ConfigError) as info:
+        load_experiment(path, overrides)
+    return str(info.value).replace(str(path), "F")
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[1, 2]\n", "F: top level (line 1): expected a mapping with 'experiment' and 'trials', got a list"),  # noqa: E501
+        ("", "F: top level (line 1): expected a mapping with 'experiment' and 'trials', got an empty document"),  # noqa: E501
+        ("base: {}\n", "F: has 'base:' and no 'trials:': this is a sweep spec; run it with `scararepro sweep F`"),  # noqa: E501
+        ("experiment: e\nbase: {}\ntrials: [{name: a}]\n", f"F: base (line 2): unknown key; expected one of {TOP}"),  # noqa: E501
+        ("experiment: e\ntrails: []\n", f"F: trails (line 2): unknown key; did you mean 'trials'?; expected one of {TOP}"),  # noqa: E501
+        ("trials: [{name: a}]\n", "F: experiment: expected a non-empty name without '/' (missing)"),
+        ("experiment: a/b\ntrials: [{name: a}]\n", "F: experiment (line 1): expected a non-empty name without '/' (got 'a/b')"),  # noqa: E501
+        ("experiment: ''\ntrials: [{name: a}]\n", "F: experiment (line 1): expected a non-empty name without '/' (got '')"),  # noqa: E501
+        ("experiment: 3\ntrials: [{name: a}]\n", "F: experiment (line 1): expected a non-empty name without '/' (got 3)"),  # noqa: E501
+        ("experiment: e\ndefaults: [1]\ntrials: [{name: a}]\n", "F: defaults (line 2): expected a mapping"),  # noqa: E501
+        ("experiment: e\n", "F: trials: expected a non-empty list (missing)"),
+        ("experiment: e\ntrials: []\n", "F: trials (line 2): expected a non-empty list (got [])"),
+        ("experiment: e\ntrials: {a: 1}\n", "F: trials (line 2): expected a non-empty list (got {'a': 1})"),  # noqa: E501
+        ("experiment: e\ntrials: " + "x" * 100 + "\n", "F: trials (line 2): expected a non-empty list (" + f"got {'x' * 100!r}"[:80] + ")"),  # noqa: E501
+        ("experiment: e\ntrials:\n  - 3\n", "F: trials[0] (line 3): expected a mapping"),
+        ("experiment: e\ntrials:\n  - name: a\n  - name: a\n", "F: trials[1].name (line 4): duplicate trial name 'a'"),  # noqa: E501
+        # duplicate keys: the same text (composer), or the same value written twice (1, 0x1)
+        ("experiment: e\nexperiment: f\n", "F: experiment (line 2): duplicate key (first at line 1)"),  # noqa: E501
+        ("experiment: e\ntrials: [{name: a}]\ndefaults:\n  1: a\n  0x1: b\n", "F: duplicate key 1 at line 5 (first at line 4)"),  # noqa: E501
+        # YAML errors: with a mark and a problem, and a reader error without either
+        ("experiment: e\ntrials: [1\n", "F (line 3): not valid YAML: expected ',' or ']', but got '<stream end>'"),  # noqa: E501
+        ("experiment: e\ntrials:\n  - \x07\n", "F: not valid YAML: unacceptable character #x0007: special characters are not allowed"),  # noqa: E501
+    ],
+)  # fmt: skip
+def test_loader_error_messages_by_hand(tmp_path, text, message):
+    assert _message(tmp_path, text) == message
+
+
+TRIAL = "experiment: e\ntrials:\n  - name: a\n"
+
+
+@pytest.mark.parametrize(
+    ("section", "message"),
+    [
+        ("trajectory: {space: polar}", "trajectory.space (line 4): got 'polar'; expected one of 'joint', 'cartesian'"),  # noqa: E501
+        ("trajectory: {amplitud: [1, 2]}", "trajectory.amplitud (line 4): unknown key; did you mean 'amplitude'?"),  # noqa: E501
+        ("trajectory: {amplitude: [-1, 1]}", "trajectory.amplitude[0] (line 4): Input should be greater than or equal to 0 (got -1)"),  # noqa: E501
+        ("trajectory: {space: cartesian, amplitude: [-1, 1]}", "trajectory.amplitude[0] (line 4): Input should be greater than or equal to 0 (got -1)"),  # noqa: E501
+        ("controller: {gains: {bb1: 1}}", "controller.gains.bb1 (line 4): unknown key; did you mean 'b1'?"),  # noqa: E501
+        ("controller: {gains: {zzz: 1}}", "controller.gains.zzz (line 4): unknown key"),
+        ("controller: {gains: {alpha: abc}}", "controller.gains.alpha (line 4): Input should be a valid number, unable to parse string as a number (got 'abc')"),  # noqa: E501
+        ("controller: {gains: {alpha: [1, -1]}}", "controller.gains.alpha (line 4): Value error, must be >= 0 (got [1, -1])"),  # noqa: E501
+        ("controller: {kind: foo}", "controller.kind (line 4): Value error, unknown controller kind 'foo'; expected one of ['grnn', 'mlp', 'smc'] (got 'foo')"),  # noqa: E501
+        ("metrics: {units: grad}", "metrics.units (line 4): got 'grad'; expected 'rad' or 'deg'"),
+        ("timing: {T: true}", "timing.T (line 4): Value error, got a boolean (YAML true/false/yes/no/on/off); expected a value (got True)"),  # noqa: E501
+        ("controller: {gains: {alpha: [1, true]}}", "controller.gains.alpha (line 4): Value error, got a boolean (YAML true/false/yes/no/on/off); expected a value (got [1, True])"),  # noqa: E501
+    ],
+)  # fmt: skip
+def test_trial_error_messages_by_hand(tmp_path, section, message):
+    assert _message(tmp_path, TRIAL + "    " + section + "\n") == "F: trials[0]." + message
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("controller.gainz.b1=1", "F: --set controller.gainz.b1: unknown key; did you mean 'gains'?"),  # noqa: E501
+        ("controller.gains={b1: -1}", "F: --set controller.gains.b1: Input should be greater than 0 (got -1)"),  # noqa: E501
+        ("timing.T=abc", "F: --set timing.T: Input should be a valid number, unable to parse string as a number (got 'abc')"),  # noqa: E501
+    ],
+)  # fmt: skip
+def test_set_error_messages_by_hand(tmp_path, override, message):
+    assert _message(tmp_path, TRIAL, [override]) == message
+
+
+def test_parse_overrides_splits_at_the_first_equals_and_refuses_empty_parts():
+    from scararepro.config import parse_overrides
+
+    assert parse_overrides(["plant.notes=a=b", "timing.T=2"]) == [
+        ("plant.notes", "a=b"),
+        ("timing.T", 2),
+    ]
+    for bad in ("a..b=1", ".a=1", "=1"):
+        with pytest.raises(ConfigError) as info:
+            parse_overrides([bad])
+        assert str(info.value) == f"--set {bad!r}: empty key path"
+    with pytest.raises(ConfigError, match=r"^--set 'a': expected KEY.PATH=VALUE$"):
+        parse_overrides(["a"])
+
+
+def test_overrides_do_not_touch_the_files_content(tmp_path):
+    """--set writes into each trial's merged copy, never into defaults or the trials as read."""
+    path = tmp_path / "e.yaml"
+    path.write_text(
+        "experiment: e\ndefaults:\n  controller: {gains: {b1: 10}}\n"
+        "trials:\n  - {name: a, plant: {payload: {mass: 1}}}\n  - {name: b}\n"
+    )
+    exp = load_experiment(path, ["controller.gains.b1=40", "plant.payload.mass=2"])
+    assert [t.controller.gains.b1 for t in exp.trials] == [40.0, 40.0]
+    assert [t.plant.payload.mass for t in exp.trials] == [2.0, 2.0]
+    assert exp.raw["defaults"] == {"controller": {"gains": {"b1": 10}}}
+    assert exp.raw["trials"][0] == {"name": "a", "plant": {"payload": {"mass": 1}}}
+    assert exp.raw["trials"][1] == {"name": "b"} and exp.overrides == tuple(
+        ["controller.gains.b1=40", "plant.payload.mass=2"]
+    )
+
+
+def test_description_is_read_and_defaults_to_empty(tmp_path):
+    path = tmp_path / "e.yaml"
+    path.write_text("experiment: e\ndescription: hello\ntrials: [{name: a}]\n")
+    assert load_experiment(path).description == "hello"
+    path.write_text("experiment: e\ntrials: [{name: a}]\n")
+    exp = load_experiment(path)
+    assert exp.description == "" and exp.name == "e" and exp.source_path == str(path)
+
+
+def test_load_yaml_refuses_a_folder_and_non_utf8_text(tmp_path):
+    from scararepro.config import load_yaml
+
+    with pytest.raises(ConfigError) as info:
+        load_yaml(tmp_path)
+    assert str(info.value) == f"{tmp_path}: not a regular file"
+    bad = tmp_path / "b.yaml"
+    bad.write_bytes(b"experiment: \xff\n")
+    with pytest.raises(ConfigError, match=rf"^{re.escape(str(bad))}: cannot read as UTF-8 text \("):
+        load_yaml(bad)
+
+
+# --------------------------------------------------------------------------- log trials
+LOG = "experiment: e\n{defaults}trials:\n  - {{name: a, source: log, path: {path}{extra}}}\n"
+
+
+def _log(tmp_path, path="logs/x.csv", defaults="", extra="", overrides=None):
+    f = tmp_path / "exp" / "e.yaml"
+    f.parent.mkdir(exist_ok=True)
+    f.write_text(LOG.format(defaults=defaults, path=path, extra=extra))
+    return f, load_experiment(f, overrides)
+
+
+def test_log_trial_path_is_resolved_against_the_files_folder(tmp_path, monkeypatch):
+    f, exp = _log(tmp_path)
+    (trial,) = exp.trials
+    assert trial.source == "log" and trial.path == str(tmp_path / "exp" / "logs" / "x.csv")
+    assert _log(tmp_path, path="/abs/../abs/x.csv")[1].trials[0].path == "/abs/x.csv"
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert _log(tmp_path, path="~/x.csv")[1].trials[0].path == str(tmp_path / "home" / "x.csv")
+
+
+def test_log_trial_drops_inherited_timing_and_trajectory_but_refuses_its_own(tmp_path):
+    d = "defaults:\n  timing: {T: 1}\n  trajectory: {amplitude: [1, 1]}\n  plant: {u_max: 3}\n"
+    _, exp = _log(tmp_path, defaults=d)
+    assert exp.trials[0].plant.u_max == 3.0  # other defaults do reach it
+    assert _log(tmp_path, overrides=["timing.T=2"])[1].trials[0].source == "log"
+    with pytest.raises(ConfigError) as info:
+        _log(tmp_path, extra=", timing: {T: 1}")
+    assert str(info.value).endswith("e.yaml: trials[0].timing (line 3): unknown key")
+
+
+def test_log_trial_errors_name_where_the_key_was_written(tmp_path):
+    with pytest.raises(ConfigError) as info:
+        _log(tmp_path, defaults="defaults:\n  plant: {u_max: -1}\n")
+    assert str(info.value).endswith(
+        "e.yaml: defaults.plant.u_max (line 3): Input should be greater than 0 (got -1)"
+    )
+    with pytest.raises(ConfigError) as info:
+        _log(tmp_path, overrides=["plant.u_max=-1"])
+    assert str(info.value).endswith(
+        "e.yaml: --set plant.u_max: Input should be greater than 0 (got -1)"
+    )
+    with pytest.raises(ConfigError) as info:
+        _log(tmp_path, extra=", plant: {u_max: -2}")
+    assert str(info.value).endswith(
+        "e.yaml: trials[0].plant.u_max (line 3): Input should be greater than 0 (got -2)"
+    )
+
+
+def test_log_config_hash_follows_the_file_not_its_path(tmp_path):
+    from scararepro.config import LogTrialConfig
+
+    def cfg(p):
+        return LogTrialConfig(name="a", source="log", path=str(p))
+
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    a.write_text("t,q1\n0,1\n")
+    b.write_text("t,q1\n0,1\n")
+    h = cfg(a).config_hash()
+    # by hand (docstring): sha256 of the sorted JSON of the dump without path, plus the
+    # log's own sha256, first 16 hex
+    d = cfg(a).model_dump(mode="json")
+    del d["path"]
+    d["log_sha256"] = hashlib.sha256(a.read_bytes()).hexdigest()
+    assert h == hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+    assert cfg(b).config_hash() == h  # the same bytes elsewhere: the same hash
+    b.write_text("t,q1\n0,2\n")
+    assert cfg(b).config_hash() != h
+    d["log_sha256"] = "missing"
+    want = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+    assert cfg(tmp_path / "absent.csv").config_hash() == want
+    folder = tmp_path / "bag"  # a rosbag2 folder hashes its files
+    folder.mkdir()
+    (folder / "m.mcap").write_bytes(b"1")
+    h1 = cfg(folder).config_hash()
+    (folder / "m.mcap").write_bytes(b"2")
+    assert cfg(folder).config_hash() != h1 and h1 not in (h, want)
+
+
+def test_trial_config_hash_by_hand():
+    cfg = TrialConfig(name="a")
+    blob = json.dumps(cfg.model_dump(mode="json"), sort_keys=True).encode()
+    assert cfg.config_hash() == hashlib.sha256(blob).hexdigest()[:16]
+
+
+# --------------------------------------------------------------------------- sections
+def test_optional_sections_are_left_out_of_the_dump_while_off():
+    from scararepro.config import BagMapping, ControllerConfig, LogTrialConfig, RobustAdaptation
+
+    c = ControllerConfig()
+    assert c.robust == RobustAdaptation() and "robust" not in c.model_dump()
+    on = ControllerConfig(robust=RobustAdaptation(kind="sigma", sigma=1.0))
+    assert on.model_dump()["robust"]["kind"] == "sigma"
+    assert RobustAdaptation().is_off() and not RobustAdaptation(kind="sigma", sigma=1.0).is_off()
+    log = LogTrialConfig(name="a", source="log", path="x")
+    assert "bag" not in log.model_dump()  # unset: None, off
+    assert "bag" in LogTrialConfig(name="a", source="log", path="x", bag=BagMapping()).model_dump()
+    assert not BagMapping().is_off()
+
+
+def test_trajectory_instances_and_mappings_pick_their_space():
+    import types
+
+    from scararepro.config import CartesianLissajous, JointLissajous
+
+    cart = TrialConfig(name="a", trajectory=CartesianLissajous(space="cartesian"))
+    assert isinstance(cart.trajectory, CartesianLissajous)
+    assert isinstance(TrialConfig(name="a", trajectory=JointLissajous()).trajectory, JointLissajous)
+    # a read-only mapping without space is a joint trajectory, like a dict
+    view = types.MappingProxyType({"amplitude": (0.3, 0.2)})
+    t = TrialConfig.model_validate({"name": "a", "trajectory": view}).trajectory
+    assert isinstance(t, JointLissajous) and t.amplitude == (0.3, 0.2)
+
+
+def test_per_joint_gains_keep_their_order():
+    from scararepro.config import Gains
+
+    g = Gains(alpha=(1.0, 2.0), xi=3.0)
+    assert g.alpha_pair == (1.0, 2.0) and g.xi_pair == (3.0, 3.0)
