@@ -205,14 +205,14 @@ def test_experiments_lists_the_folders_with_a_manifest_sorted(tmp_path):
 
 
 def test_write_trial_returns_what_it_stored_and_replaces_an_old_trial(tmp_path):
-    trial = tmp_path / "exp" / "t1"  # the parent does not exist yet
+    trial = tmp_path / "runs" / "exp" / "t1"  # neither parent exists yet
     write_trial(trial, pd.DataFrame({"x": [1.0]}), METRICS)
     new = {**METRICS, "IAE": 5.0}
     stored = write_trial(trial, pd.DataFrame({"x": [2.0, 3.0]}), new)
     sha = hashlib.sha256((trial / "series.parquet").read_bytes()).hexdigest()
     assert stored == {**new, "series_sha256": sha}
     assert read_metrics(trial) == stored and read_series(trial)["x"].tolist() == [2.0, 3.0]
-    assert os.listdir(tmp_path / "exp") == ["t1"]  # no temporary or trash folder left
+    assert os.listdir(trial.parent) == ["t1"]  # no temporary or trash folder left
 
 
 def test_write_trial_writes_in_a_hidden_temporary_sibling(tmp_path, monkeypatch):
@@ -294,14 +294,19 @@ def test_inspect_trial_reports_each_problem(tmp_path):
     (trial / "series.parquet").write_bytes(b"other bytes")
     bad = storage.inspect_trial(trial)
     assert bad.problem == "series.parquet is not the one metrics.json was written with"
-    assert not bad.whole and bad.metrics == stored
+    assert bad.exists is True and not bad.whole and bad.metrics == stored
     write_json(trial / "metrics.json", METRICS)  # an older trial: no series hash
-    assert storage.inspect_trial(trial).problem == storage.NO_SERIES_HASH
+    old = storage.inspect_trial(trial)
+    assert old.problem == storage.NO_SERIES_HASH and old.exists is True
+    assert old.metrics == METRICS
     (trial / "series.parquet").unlink()
-    assert storage.inspect_trial(trial).problem == "series.parquet missing"
+    gone = storage.inspect_trial(trial)
+    assert gone.problem == "series.parquet missing" and gone.exists is True
+    assert gone.metrics == METRICS
     (trial / "metrics.json").write_text("{oops")
     damaged = storage.inspect_trial(trial)
     assert damaged.metrics is None and damaged.problem.startswith("metrics.json: damaged JSON")
+    assert damaged.exists is True
 
 
 def test_clean_stale_removes_temporaries_and_restores_an_orphaned_trash(tmp_path):
@@ -316,6 +321,8 @@ def test_clean_stale_removes_temporaries_and_restores_an_orphaned_trash(tmp_path
     keep.mkdir()
     (d / ".x.ab7.tmp").symlink_to(keep)  # a link is unlinked, its target is not touched
     (d / ".lock").write_text("1\n")
+    (d / ".keep").mkdir()  # a hidden folder of someone else's: not looked into
+    (d / ".keep" / ".notes.ab8.tmp").write_text("mine")
     (d / "notes.txt").write_text("mine")
     done = storage.clean_stale(d)
     assert done == [
@@ -327,7 +334,8 @@ def test_clean_stale_removes_temporaries_and_restores_an_orphaned_trash(tmp_path
         ".x.ab7.tmp",
         "t3/.metrics.json.ab6.tmp",
     ]
-    assert sorted(os.listdir(d)) == [".lock", "notes.txt", "seed.1", "t2", "t3"]
+    assert sorted(os.listdir(d)) == [".keep", ".lock", "notes.txt", "seed.1", "t2", "t3"]
+    assert os.listdir(d / ".keep") == [".notes.ab8.tmp"]
     assert (d / "t2" / "metrics.json").read_text() == "{}" and keep.is_dir()
     assert os.listdir(d / "t3") == ["metrics.json"]
     assert storage.clean_stale(d) == [] and storage.clean_stale(tmp_path / "nowhere") == []
@@ -387,3 +395,32 @@ def test_holder_of_an_unlocked_file_is_the_pid_it_records(tmp_path):
             assert storage._holder(fd) == ("written", pid)
         finally:
             os.close(fd)
+
+
+def test_clean_stale_reports_and_survives_leftovers_it_cannot_delete(tmp_path, monkeypatch):
+    d = tmp_path / "exp"
+    for name in (".t1.ab1.tmp", ".t3.ab3.trash", "t3"):
+        (d / name).mkdir(parents=True)
+        (d / name / "metrics.json").write_text("{}")
+
+    def no_unlink(*a, **k):
+        raise PermissionError("busy")
+
+    monkeypatch.setattr(os, "unlink", no_unlink)
+    assert storage.clean_stale(d) == [".t1.ab1.tmp", ".t3.ab3.trash"]
+    monkeypatch.undo()
+    assert storage.clean_stale(d) == [".t1.ab1.tmp", ".t3.ab3.trash"]  # the next call does
+    assert os.listdir(d) == ["t3"]
+
+
+def test_busy_message_without_a_known_pid(tmp_path):
+    path = tmp_path / ".lock"
+    path.write_bytes(b"")
+    fd = os.open(path, os.O_RDWR)
+    try:
+        msg = str(storage._busy(tmp_path, fd, False))
+    finally:
+        os.close(fd)
+    assert (
+        msg == f"{tmp_path}: being written by another scararepro process; wait or use another --out"
+    )
