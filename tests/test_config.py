@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import re
 from pathlib import Path
 
@@ -451,3 +452,96 @@ def test_per_joint_gains_keep_their_order():
 
     g = Gains(alpha=(1.0, 2.0), xi=3.0)
     assert g.alpha_pair == (1.0, 2.0) and g.xi_pair == (3.0, 3.0)
+
+
+def test_where_an_error_is_blamed_when_defaults_trial_and_set_overlap(tmp_path):
+    # the trial writes trajectory (centre) and defaults trajectory.amplitude: the deepest
+    # written key that holds the error is the defaults'
+    text = (
+        "experiment: e\ndefaults:\n  trajectory: {amplitude: [-1, 1]}\n"
+        "trials:\n  - name: a\n    trajectory: {centre: [0, 0]}\n"
+    )
+    assert _message(tmp_path, text) == (
+        "F: defaults.trajectory.amplitude[0] (line 3): "
+        "Input should be greater than or equal to 0 (got -1)"
+    )
+    # an error on a whole section written in defaults
+    text = "experiment: e\ndefaults:\n  timing: {T: 0.0105, Ts: 0.001}\ntrials:\n  - name: a\n"
+    assert _message(tmp_path, text).startswith("F: defaults.timing (line 3): Value error, T = ")
+    # a --set above a key the trial wrote wins over the trial
+    text = "experiment: e\ntrials:\n  - name: a\n    controller: {gains: {b1: 5}}\n"
+    assert _message(tmp_path, text, ["controller.gains={b1: -1}"]) == (
+        "F: --set controller.gains.b1: Input should be greater than 0 (got -1)"
+    )
+    # a trajectory that is not a mapping is blamed on trajectory, not trajectory.space
+    text = TRIAL + "    trajectory: 3\n"
+    assert _message(tmp_path, text) == (
+        "F: trials[0].trajectory (line 4): "
+        "Input should be a valid dictionary or instance of JointLissajous (got 3)"
+    )
+
+
+def test_a_log_trial_without_path_is_one_clean_line(tmp_path):
+    msg = _message(tmp_path, "experiment: e\ntrials:\n  - {name: a, source: log}\n")
+    assert re.match(r"^F: (trials\[0\]\.)?path( \(line \d+\))?: Field required", msg), msg
+
+
+def test_fields_at_and_describe_without_a_section():
+    from scararepro.config import _describe, _fields_at
+
+    assert _fields_at(TrialConfig, ("notes", "x")) == []  # notes is a str, not a section
+    assert _fields_at(TrialConfig, ("nope", "x")) == []
+    assert _fields_at(TrialConfig, ("timing", "x")) == ["T", "Ts", "substeps", "seed"]
+    assert _describe({"type": "extra_forbidden", "loc": ("x",)}) == "unknown key"
+    assert _describe({"type": "extra_forbidden", "loc": ()}, TrialConfig) == "unknown key"
+
+
+def test_optional_section_rule_for_a_new_section():
+    """docs: ``name: Section = optional_section(Section())`` keeps old hashes: the section
+    is dumped only when it differs from its default (no ``is_off``) or is not off."""
+    from pydantic import BaseModel
+
+    from scararepro.config import optional_section
+
+    class Section(BaseModel):
+        k: int = 0
+
+    class WithOff(BaseModel):
+        k: int = 0
+
+        def is_off(self) -> bool:
+            return self.k < 10
+
+    class Holder(BaseModel):
+        a: Section = optional_section(Section())
+        b: WithOff = optional_section(WithOff())
+
+    assert Holder().a == Section() and Holder().model_dump() == {}
+    assert Holder(a=Section(k=1)).model_dump() == {"a": {"k": 1}}
+    assert Holder(b=WithOff(k=3)).model_dump() == {}  # not the default, but off
+    assert Holder(b=WithOff(k=30)).model_dump() == {"b": {"k": 30}}
+
+
+def test_log_hash_of_a_folder_and_of_a_file_rewritten_in_the_same_instant(tmp_path):
+    from scararepro.config import LogTrialConfig
+    from scararepro.digest import path_sha256
+
+    def cfg(p):
+        return LogTrialConfig(name="a", source="log", path=str(p))
+
+    folder = tmp_path / "bag"
+    folder.mkdir()
+    (folder / "m.mcap").write_bytes(b"1")
+    d = cfg(folder).model_dump(mode="json")
+    del d["path"]
+    d["log_sha256"] = path_sha256(folder)
+    want = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+    assert cfg(folder).config_hash() == want
+    # the digest cache is keyed by size too: a longer file with the same mtime is re-read
+    f = tmp_path / "x.csv"
+    f.write_text("t\n0\n")
+    h = cfg(f).config_hash()
+    ns = f.stat().st_mtime_ns
+    f.write_text("t\n0\n1\n")
+    os.utime(f, ns=(ns, ns))
+    assert cfg(f).config_hash() != h
