@@ -89,3 +89,99 @@ def test_dead_worker_becomes_an_error_and_the_rest_runs():
     assert 2 in failed and all("worker process died" in d.error for d in done if d.error)
     assert all(v == 10 * k for k, v in ok.items())
     assert len(ok) >= 8 - 2 * 2  # at most the tasks in flight with the crash are lost
+
+
+# --------------------------------------------------------------------------- Dask errors
+# (issue 13) Connection errors and lost workers, with a stand-in for distributed so that
+# no scheduler is needed and nothing waits for a timeout.
+class _FakeDistributed:
+    """The parts of ``distributed`` that DaskExecutor uses; Client fails as told."""
+
+    def __init__(self, error=None, results=None):
+        self.error, self.results, self.closed = error, results or {}, []
+
+        outer = self
+
+        class LocalCluster:
+            def __init__(self, **kw):
+                self.kw = kw
+
+            def close(self, timeout=None):
+                outer.closed.append("cluster")
+
+        class Future:
+            def __init__(self, key, task):
+                self.key, self.task = key, task
+
+            def result(self):
+                v = outer.results[self.task]
+                if isinstance(v, BaseException):
+                    raise v
+                return v
+
+        class Client:
+            def __init__(self, address, timeout=None):
+                if outer.error is not None:
+                    raise outer.error
+
+            def scheduler_info(self):
+                return {"workers": {"w1": {}, "w2": {}}}
+
+            def map(self, fn, tasks, pure=True):
+                return [Future(f"k{i}", t) for i, t in enumerate(tasks)]
+
+            def close(self, timeout=None):
+                outer.closed.append("client")
+
+        self.LocalCluster, self.Client = LocalCluster, Client
+
+    @staticmethod
+    def as_completed(futures):
+        return iter(list(futures)[::-1])  # any order
+
+
+def _with_fake(monkeypatch, fake):
+    monkeypatch.setitem(sys.modules, "distributed", fake)
+
+
+def test_unreachable_scheduler_is_one_line_naming_the_address(monkeypatch, tmp_path, cli):
+    err = OSError("Timed out trying to connect to tcp://127.0.0.1:1\n  after 10 s")
+    _with_fake(monkeypatch, _FakeDistributed(error=err))
+    with pytest.raises(ExecutorError) as info:
+        DaskExecutor("tcp://127.0.0.1:1")
+    assert str(info.value) == (
+        "--address tcp://127.0.0.1:1: cannot connect to Dask "
+        "(Timed out trying to connect to tcp://127.0.0.1:1 after 10 s)"
+    )
+    f = write_spec(tmp_path / "s.yaml", SPEC)
+    r = cli("sweep", f, "--executor", "dask", "--address", "tcp://127.0.0.1:1")
+    assert r.exit_code == 2 and r.stderr.count("\n") == 1
+    assert "cannot connect to Dask" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_private_cluster_that_cannot_connect_is_closed(monkeypatch):
+    fake = _FakeDistributed(error=TimeoutError())
+    _with_fake(monkeypatch, fake)
+    with pytest.raises(
+        ExecutorError, match=r"^--address None: cannot connect to Dask \(TimeoutError\)$"
+    ):
+        DaskExecutor(workers=2)
+    assert fake.closed == ["cluster"]
+
+
+def test_a_lost_dask_worker_is_an_error_of_that_task_only(monkeypatch):
+    class KilledWorker(Exception):
+        pass
+
+    lost = KilledWorker("Attempted to run task k1 on 3 different workers,\n all died")
+    fake = _FakeDistributed(results={0: 0, 1: lost, 2: 20})
+    _with_fake(monkeypatch, fake)
+    ex = DaskExecutor("tcp://scheduler:8786")
+    assert ex.workers == 2
+    done = {d.task: d for d in ex.run(lambda x: x * 10, [0, 1, 2])}
+    ex.close()
+    assert (done[0].value, done[2].value) == (0, 20) and done[0].error is None
+    assert done[1].error == (
+        "KilledWorker: Attempted to run task k1 on 3 different workers, all died"
+    )
+    assert fake.closed == ["client"]
