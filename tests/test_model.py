@@ -222,3 +222,29 @@ def test_friction_force_by_hand_sign_and_value():
     np.testing.assert_allclose(
         model.friction(dq, pp), [31.8192 * 0.3 + 2 * 1.0256, 12.5783 * -0.2 - 2 * 1.7842]
     )
+
+
+# --------------------------------------------------------------------------- issue 13
+def test_the_controllers_model_keeps_the_printed_c21_unless_asked():
+    """nominal_params() is eq. (4) as printed (c21 = 0.3418); "consistent" sets c21 = b."""
+    assert model.nominal_params().c21 == 0.3418
+    assert model.nominal_params("printed").c21 == 0.3418
+    assert model.nominal_params("consistent").c21 == model.nominal_params().b == 0.0954
+
+
+def test_kinetic_energy_by_hand():
+    p = model.nominal_params()
+    # q2 = pi/2: cos q2 = 0 (to 6e-17), M = [[a, d], [d, d]]; dq = (2, 0): T = a dq1^2 / 2
+    q, dq = np.array([0.3, np.pi / 2]), np.array([2.0, 0.0])
+    assert model.kinetic_energy(q, dq, p) == pytest.approx(0.5 * p.a * 4.0, rel=1e-12)
+    dq = np.array([0.0, 3.0])  # T = d dq2^2 / 2
+    assert model.kinetic_energy(q, dq, p) == pytest.approx(0.5 * p.d * 9.0, rel=1e-12)
+
+
+def test_forward_kinematics_of_a_batch_by_hand():
+    links = (0.5, 0.25)
+    q = np.array([[0.0, 0.0], [np.pi / 2, 0.0], [0.0, np.pi / 2]])
+    p = model.forward_kinematics(q, links)
+    # stretched along x; stretched along y; elbow at 90 degrees: (0.5, 0.25)
+    np.testing.assert_allclose(p, [[0.75, 0.0], [0.0, 0.75], [0.5, 0.25]], atol=1e-15)
+    np.testing.assert_allclose(model.forward_kinematics(q[2], links), [0.5, 0.25], atol=1e-15)
