@@ -545,3 +545,83 @@ def test_log_hash_of_a_folder_and_of_a_file_rewritten_in_the_same_instant(tmp_pa
     f.write_text("t\n0\n1\n")
     os.utime(f, ns=(ns, ns))
     assert cfg(f).config_hash() != h
+
+
+# ----------------------------------------------------------------- hardware sections (issue 14)
+def test_hardware_sections_take_a_scalar_or_a_pair_and_validate_their_bounds():
+    from scararepro.config import TrialConfig
+
+    p = TrialConfig(
+        name="x", plant={"actuator": {"bandwidth": 50, "rate_limit": [100, 200.5]}}
+    ).plant
+    assert p.actuator.bandwidth == (50.0, 50.0) and p.actuator.rate_limit == (100.0, 200.5)
+    assert not p.actuator.is_off() and TrialConfig(name="x").plant.actuator.is_off()
+    el = TrialConfig(name="x", plant={"elasticity": {"stiffness": 3000}}).plant.elasticity
+    assert el.stiffness == (3000.0, 3000.0) and el.damping == (0.0, 0.0)
+    assert el.motor_inertia == (0.5, 0.1) and el.measure == "motor" and not el.is_off()
+    assert TrialConfig(name="x").plant.elasticity.is_off()
+    bad = [
+        {"actuator": {"bandwidth": 0}},
+        {"actuator": {"rate_limit": -1}},
+        {"actuator": {"bandwidth": True}},
+        {"delay": {"command": -1}},
+        {"delay": {"measurement": 1001}},
+        {"delay": {"command": 1.5}},
+        {"elasticity": {"stiffness": [1000, 0]}},
+        {"elasticity": {"stiffness": 1000, "damping": -1}},
+        {"elasticity": {"stiffness": 1000, "measure": "gear"}},
+        {"velocity": {"estimate": "kalman"}},
+        {"velocity": {"estimate": "difference", "cutoff": 0}},
+        {"friction": {"stick": {"static_scale": 0.99}}},
+        {"friction": {"stick": {"stribeck_velocity": 0}}},
+        {"engine": "bullet"},
+    ]
+    for plant in bad:
+        with pytest.raises(ValueError):
+            TrialConfig(name="x", plant=plant)
+    assert (
+        TrialConfig(name="x", plant={"delay": {"measurement": 1000}}).plant.delay.measurement
+        == 1000
+    )
+    assert (
+        TrialConfig(name="x", plant={"friction": {"stick": {}}}).plant.friction.stick.static_scale
+        == 1.0
+    )
+
+
+def test_hardware_consistency_rules_name_the_keys():
+    from scararepro.config import TrialConfig
+
+    with pytest.raises(ValueError, match=r"noise\.dq_std and quantisation\.dq_step"):
+        TrialConfig(
+            name="x",
+            plant={"velocity": {"estimate": "difference"}, "quantisation": {"dq_step": 1e-3}},
+        )
+    with pytest.raises(ValueError, match="filters the 'difference' estimate only"):
+        TrialConfig(name="x", plant={"velocity": {"estimate": "measured", "cutoff": 50}})
+    with pytest.raises(ValueError, match="friction.stick with elasticity is not implemented"):
+        TrialConfig(name="x", plant={"friction": {"stick": {}}, "elasticity": {"stiffness": 1e3}})
+    ok = TrialConfig(name="x", plant={"velocity": {"estimate": "difference", "cutoff": 50}})
+    assert ok.plant.velocity.cutoff == 50.0
+    # stick without elasticity, and elasticity without stick, are fine
+    TrialConfig(name="x", plant={"friction": {"stick": {}}})
+    TrialConfig(name="x", plant={"elasticity": {"stiffness": 1e3}})
+
+
+def test_hardware_sections_are_out_of_the_dump_while_off_and_in_it_when_on():
+    from scararepro.config import TrialConfig
+
+    plant = TrialConfig(name="x").model_dump()["plant"]
+    for key in ("actuator", "delay", "velocity", "elasticity", "engine"):
+        assert key not in plant
+    assert "stick" not in plant["friction"]
+    on = TrialConfig(
+        name="x",
+        plant={"actuator": {"rate_limit": 9}, "delay": {"measurement": 1}, "engine": "mujoco",
+               "velocity": {"estimate": "difference"}, "elasticity": {"stiffness": 10},
+               "friction": {"coulomb_scale": 0.0}},
+    ).model_dump()["plant"]  # fmt: skip
+    assert on["actuator"] == {"bandwidth": None, "rate_limit": (9.0, 9.0)}
+    assert on["delay"] == {"command": 0, "measurement": 1} and on["engine"] == "mujoco"
+    assert on["velocity"] == {"estimate": "difference", "cutoff": None}
+    assert on["elasticity"]["stiffness"] == (10.0, 10.0)
