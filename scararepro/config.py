@@ -686,6 +686,11 @@ class _LineLoader(yaml.SafeLoader):
 def _construct_mapping(loader: _LineLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
     seen: dict[Any, int] = {}
     for key_node, _ in node.value:
+        if not isinstance(key_node, yaml.ScalarNode):  # `? [a, b]`: unhashable in Python
+            raise ConfigError(
+                f"line {key_node.start_mark.line + 1}: a {key_node.id} used as a key; "
+                "expected a plain key such as a name"
+            )
         key = loader.construct_object(key_node, deep=True)  # type: ignore[no-untyped-call]
         if key in seen:
             raise ConfigError(
@@ -943,15 +948,23 @@ def _at(lines: Mapping[tuple, int], path: tuple) -> str:
 
 
 def _validate_log_trial(
-    merged: dict, file: Path, lines: Mapping[tuple, int], origin: Mapping[str, tuple]
+    merged: dict,
+    file: Path,
+    lines: Mapping[tuple, int],
+    origin: Mapping[str, tuple],
+    key_origins: Mapping[str, tuple] | None = None,
 ) -> LogTrialConfig:
-    """Validate a ``source: log`` trial; resolve its ``path`` against the file's folder."""
+    """Validate a ``source: log`` trial; resolve its ``path`` against the file's folder.
+
+    ``key_origins`` (:func:`_key_origins`) places an error, a missing ``path`` included, at
+    the trial (``trials[i].path``) as for a simulated trial."""
     for k in ("timing", "trajectory"):  # fixed by the log; only inherited ones are dropped
         if k in merged and origin.get(k, ("defaults",))[0] != "trials":
             merged.pop(k)
     trial = validate_trial(
-        merged, file=str(file), lines=lines, override_keys=origin, model=LogTrialConfig
-    )
+        merged, file=str(file), lines=lines, override_keys=origin, model=LogTrialConfig,
+        key_origins=key_origins,
+    )  # fmt: skip
     p = Path(trial.path).expanduser()
     if not p.is_absolute():
         p = file.parent / p
@@ -1013,7 +1026,9 @@ def load_experiment(path: Path, overrides: list[str] | None = None) -> Experimen
             origin[k.split(".")[0]] = ("--set",)
         trial: AnyTrialConfig
         if merged.get("source") == "log":
-            trial = _validate_log_trial(merged, path, lines, origin)
+            trial = _validate_log_trial(
+                merged, path, lines, origin, _key_origins(defaults, t, i, sets)
+            )
         else:
             trial = validate_trial(
                 merged, file=file, lines=lines, override_keys=origin,

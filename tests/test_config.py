@@ -483,7 +483,7 @@ def test_where_an_error_is_blamed_when_defaults_trial_and_set_overlap(tmp_path):
 
 def test_a_log_trial_without_path_is_one_clean_line(tmp_path):
     msg = _message(tmp_path, "experiment: e\ntrials:\n  - {name: a, source: log}\n")
-    assert re.match(r"^F: (trials\[0\]\.)?path( \(line \d+\))?: Field required", msg), msg
+    assert re.match(r"^F: trials\[0\]\.path \(line \d+\): Field required", msg), msg
 
 
 def test_fields_at_and_describe_without_a_section():
@@ -625,3 +625,24 @@ def test_hardware_sections_are_out_of_the_dump_while_off_and_in_it_when_on():
     assert on["delay"] == {"command": 0, "measurement": 1} and on["engine"] == "mujoco"
     assert on["velocity"] == {"estimate": "difference", "cutoff": None}
     assert on["elasticity"]["stiffness"] == (10.0, 10.0)
+
+
+def test_a_sequence_or_mapping_used_as_a_key_is_one_line(tmp_path):
+    for key in ("? [a, b]\n    : 1\n", "? {a: 1}\n    : 1\n"):
+        f = tmp_path / "k.yaml"
+        f.write_text("experiment: x\ntrials:\n  - name: a\n    " + key, encoding="utf-8")
+        with pytest.raises(ConfigError) as exc:
+            load_experiment(f)
+        assert str(exc.value).startswith(f"{f}: line 4: a ")
+        assert "used as a key; expected a plain key" in str(exc.value)
+
+
+def test_a_log_trial_without_path_is_named_at_the_trial(tmp_path):
+    f = tmp_path / "log.yaml"
+    f.write_text(
+        "experiment: x\ntrials:\n  - name: a\n  - name: b\n    source: log\n", encoding="utf-8"
+    )
+    with pytest.raises(
+        ConfigError, match=r"log\.yaml: trials\[1\]\.path \(line 4\): Field required"
+    ):
+        load_experiment(f)
