@@ -40,13 +40,18 @@ def rk4_step(
     q: np.ndarray, dq: np.ndarray, u: np.ndarray, p: ArmParams, h: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """One classical RK4 step of ``(q, dq)' = (dq, M^-1 (u - N))`` with ``u`` held."""
-    k1q, k1v = dq, forward_dynamics(q, dq, u, p)
+    return _rk4(q, dq, u, u, u, p, h)
+
+
+def _rk4(q, dq, t0, tm, t1, p: ArmParams, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """RK4 with the joint torque ``t0, tm, t1`` at the step's start, middle and end."""
+    k1q, k1v = dq, forward_dynamics(q, dq, t0, p)
     k2q = dq + 0.5 * h * k1v
-    k2v = forward_dynamics(q + 0.5 * h * k1q, k2q, u, p)
+    k2v = forward_dynamics(q + 0.5 * h * k1q, k2q, tm, p)
     k3q = dq + 0.5 * h * k2v
-    k3v = forward_dynamics(q + 0.5 * h * k2q, k3q, u, p)
+    k3v = forward_dynamics(q + 0.5 * h * k2q, k3q, tm, p)
     k4q = dq + h * k3v
-    k4v = forward_dynamics(q + h * k3q, k4q, u, p)
+    k4v = forward_dynamics(q + h * k3q, k4q, t1, p)
     q_new = q + h / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q)
     dq_new = dq + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
     return q_new, dq_new
@@ -135,17 +140,7 @@ class _TruePlant:
 def rk4_drive(q, dq, drive: hw.Drive, u, s0: float, h: float, p: ArmParams):
     """:func:`rk4_step` with the drive's torque at each stage's time ``s0 + c h``."""
     t0, tm, t1 = drive.torque(u, s0), drive.torque(u, s0 + 0.5 * h), drive.torque(u, s0 + h)
-    k1q, k1v = dq, forward_dynamics(q, dq, t0, p)
-    k2q = dq + 0.5 * h * k1v
-    k2v = forward_dynamics(q + 0.5 * h * k1q, k2q, tm, p)
-    k3q = dq + 0.5 * h * k2v
-    k3v = forward_dynamics(q + 0.5 * h * k2q, k3q, tm, p)
-    k4q = dq + h * k3v
-    k4v = forward_dynamics(q + h * k3q, k4q, t1, p)
-    return (
-        q + h / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q),
-        dq + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v),
-    )
+    return _rk4(q, dq, t0, tm, t1, p, h)
 
 
 def simulate(cfg: TrialConfig, progress=None) -> SimResult:
