@@ -343,3 +343,161 @@ def test_hardware_options_are_out_of_the_hash_while_off():
     assert (
         TrialConfig(name="x", plant={"delay": {"command": 1}}).config_hash() != base.config_hash()
     )
+
+
+# ----------------------------------------------------------------------------- by hand
+def test_make_drive_maps_each_joint_and_starts_at_zero_torque():
+    from scararepro.config import Actuator
+
+    d = hw.make_drive(Actuator(bandwidth=(10.0, 20.0), rate_limit=(100.0, 300.0)))
+    assert d.wc == (2 * math.pi * 10.0, 2 * math.pi * 20.0) and d.rate == (100.0, 300.0)
+    assert np.array_equal(d.tau, [0.0, 0.0]) and not d.ideal
+    # the rate limit reaches the torque: 1 ms into a step of 10 from rest, joint 1 ramps
+    # at 100 /s (the lag alone would give 10 (1 - exp(-2 pi 10 1e-3)) = 0.61)
+    tq = d.torque(np.array([10.0, 10.0]), 1e-3)
+    assert tq[0] == pytest.approx(0.1) and tq[1] == pytest.approx(0.3)
+    assert hw.make_drive(Actuator(rate_limit=50.0)).wc == (math.inf, math.inf)
+    assert hw.make_drive(Actuator()).ideal
+
+
+def test_stribeck_and_stick_params_by_hand():
+    assert hw.stribeck(0.0, 1.0, 1.5, 0.02) == 1.5
+    assert hw.stribeck(0.02, 1.0, 1.5, 0.02) == pytest.approx(1.0 + 0.5 * math.exp(-1.0))
+    assert hw.stribeck(-0.04, 1.0, 1.5, 0.02) == pytest.approx(1.0 + 0.5 * math.exp(-4.0))
+    p = nominal_params("consistent")  # fc = (1.0256, 1.7842)
+    stick = TrialConfig(name="x", plant={"friction": {"stick": {"static_scale": 1.5}}})
+    sp = hw.stick_params(p, stick.plant.friction.stick)
+    assert sp.fc == (1.0256, 1.7842) and sp.vs == 0.01
+    assert sp.fs == pytest.approx((1.5384, 2.6763))
+    st0 = hw.initial_stick_state(np.array([0.3, 0.0]))
+    assert st0.stuck == [False, True] and st0.direction == [1.0, 0.0]
+    st1 = hw.initial_stick_state(np.array([0.0, -0.2]))
+    assert st1.stuck == [True, False] and st1.direction == [0.0, -1.0]
+
+
+def test_velocity_estimator_starts_on_the_motion_and_spans_a_missed_sample():
+    ts = 1e-3
+    est = hw.VelocityEstimator(1.0, ts, np.array([0.1, 0.2]), np.array([0.5, -1.0]))
+    # the first angle received is q0 itself: the estimate is the initial motion
+    np.testing.assert_allclose(est.received(np.array([0.1, 0.2])), [0.5, -1.0], atol=1e-12)
+    est.missed()  # the next angle arrives two samples later
+    np.testing.assert_allclose(est.received(np.array([0.102, 0.194])), [1.0, -3.0], atol=1e-9)
+    filt = hw.VelocityEstimator(0.25, ts, np.zeros(2), np.zeros(2))
+    np.testing.assert_allclose(filt.received(np.array([1e-3, 0.0])), [0.25, 0.0])
+
+
+def test_elastic_rhs_by_hand_at_a_right_elbow():
+    """q2 = pi/2 (cos = 0), links at rest: M = [[a, d], [d, d]], N = 0, so
+    ddq = M^-1 (K (th - q) + D th') and ddth = (tau - K (th - q) - D th') / J_m."""
+    from dataclasses import replace
+
+    p = replace(nominal_params("consistent"), fc1=0.0, fc2=0.0)
+    k, d, jm = np.array([1000.0, 400.0]), np.array([3.0, 2.0]), np.array([0.5, 0.1])
+    y = np.array([0.2, math.pi / 2, 0.0, 0.0, 0.21, math.pi / 2 - 0.01, 0.4, -0.3])
+    tau = np.array([2.0, -1.0])
+    spring = np.array([1000 * 0.01 + 3 * 0.4, 400 * -0.01 + 2 * -0.3])  # [11.2, -4.6]
+    m = np.array([[p.a, p.d], [p.d, p.d]])
+    out = hw.elastic_rhs(y, tau, p, k, d, jm)
+    np.testing.assert_allclose(out[0:2], [0.0, 0.0])
+    np.testing.assert_allclose(out[4:6], [0.4, -0.3])
+    np.testing.assert_allclose(out[2:4], np.linalg.solve(m, spring), rtol=1e-12)
+    np.testing.assert_allclose(out[6:8], (tau - spring) / jm, rtol=1e-12)
+
+
+def test_joint_damping_dissipates_exactly_its_power():
+    """Frictionless links, no torque: dE/dt = -sum D (th' - q')^2 (the trapezoid of the
+    dissipated power over each step matches the energy drop to RK4 accuracy)."""
+    p = frictionless(nominal_params("consistent"))
+    k, d, jm = np.array([2000.0, 800.0]), np.array([4.0, 1.5]), np.array([0.5, 0.1])
+    drive = hw.make_drive(TrialConfig(name="x").plant.actuator)
+    y = np.array([0.1, 0.5, 1.0, -0.5, 0.12, 0.48, 0.0, 0.0])
+
+    def energy(y):
+        q, dq, th, dth = y[0:2], y[2:4], y[4:6], y[6:8]
+        return 0.5 * dq @ mass_matrix(q, p) @ dq + 0.5 * jm @ dth**2 + 0.5 * k @ (th - q) ** 2
+
+    def power(y):
+        return d @ (y[6:8] - y[2:4]) ** 2
+
+    h, lost, e0 = 1e-4, 0.0, energy(y)
+    for _ in range(3000):
+        y1 = hw.rk4_elastic(y, drive, np.zeros(2), 0.0, h, p, k, d, jm)
+        lost += 0.5 * h * (power(y) + power(y1))
+        y = y1
+    assert lost > 0.1 * e0
+    assert energy(y) == pytest.approx(e0 - lost, rel=1e-5)
+
+
+def test_elastic_step_limit_by_hand():
+    p = nominal_params("consistent")  # a - 2|b| = 1.5369, d = 0.0918
+    k, jm = (1000.0, 2000.0), (0.5, 0.1)
+    om1 = math.sqrt(1000.0 * (1 / 0.5 + 1 / (1.7277 - 2 * 0.0954)))
+    om2 = math.sqrt(2000.0 * (1 / 0.1 + 1 / 0.0918))
+    assert om2 > om1
+    assert hw.elastic_step_limit(p, k, jm) == pytest.approx(0.5 / om2, rel=1e-12)
+    assert hw.elastic_step_limit(p, (1e5, 1.0), jm) == pytest.approx(
+        0.5 / math.sqrt(1e5 * (1 / 0.5 + 1 / 1.5369)), rel=1e-12
+    )
+
+
+def test_a_slipping_arm_without_reversal_is_the_sign_law_rk4():
+    """Both joints slipping, no velocity zero inside the step, static level = Coulomb: the
+    stick-slip step is plain RK4 on the sign-law plant (against sim.rk4_step)."""
+    from dataclasses import replace
+
+    rng = np.random.default_rng(5)
+    p = nominal_params("consistent")
+    sp = hw.StickParams(fc=(p.fc1, p.fc2), fs=(p.fc1, p.fc2), vs=0.01)
+    drive = hw.make_drive(TrialConfig(name="x").plant.actuator)
+    for _ in range(30):
+        q = rng.uniform(-1, 1, 2)
+        dq = rng.choice([-1, 1], 2) * rng.uniform(0.5, 2.0, 2)
+        u = rng.uniform(-5, 5, 2)
+        st = hw.initial_stick_state(dq)
+        qn, vn = hw.stick_substep(q, dq, drive, u, 0.0, 1e-3, p, sp, st)
+        qr, vr = rk4_step(q, dq, u, replace(p, coulomb_width=0.0), 1e-3)
+        np.testing.assert_allclose(qn, qr, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(vn, vr, rtol=0, atol=1e-12)
+        assert st.stuck == [False, False]
+
+
+def test_a_coasting_joint_stops_where_the_closed_form_says():
+    """M v' = -c v - f from v0: stop at t* = M/c ln(1 + c v0 / f), having moved
+    (M/c)(v0 + f/c)(1 - exp(-c t*/M)) - (f/c) t*; the event is located inside the step."""
+    p, sp, drive = _one_joint_setup(static_scale=1.0, hold_joint1=True)
+    m22, c, f, v0 = p.d, p.v2, sp.fc[1], 0.3
+    t_stop = m22 / c * math.log(1 + c * v0 / f)
+    moved = (m22 / c) * (v0 + f / c) * (1 - math.exp(-c * t_stop / m22)) - (f / c) * t_stop
+    for h in (1e-3, 2.5e-4):
+        q, dq = np.array([0.0, 0.5]), np.array([0.0, v0])
+        st = hw.initial_stick_state(dq)
+        for _ in range(int(0.1 / h)):
+            q, dq = hw.stick_substep(q, dq, drive, np.zeros(2), 0.0, h, p, sp, st)
+        assert st.stuck == [True, True] and dq[1] == 0.0
+        assert q[1] - 0.5 == pytest.approx(moved, abs=2e-8)
+
+
+def test_the_holding_torque_is_the_constraint_force():
+    """Joint 1 stuck, joint 2 slipping: the holding torque is the Lagrange multiplier of
+    ddq_1 = 0 in [[M, e1], [e1^T, 0]] [ddq; lam] = [tau - N - f; 0] (solved by numpy)."""
+    from dataclasses import replace
+
+    from scararepro.core.model import bias
+
+    p = nominal_params("consistent")
+    sp = hw.StickParams(fc=(p.fc1, p.fc2), fs=(1e9, p.fc2), vs=0.01)
+    q, dq = np.array([0.3, 0.8]), np.array([0.0, 0.7])
+    st = hw.StickState(stuck=[True, False], direction=[0.0, 1.0])
+    tau = np.array([4.0, 2.0])
+    p0 = replace(p, fc1=0.0, fc2=0.0)
+    ddq, hold = hw._accel_and_hold(q, dq, tau, p0, sp, st)
+    m = mass_matrix(q, p0)
+    rhs = tau - bias(q, dq, p0) - np.array([0.0, hw.stribeck(0.7, p.fc2, p.fc2, 0.01)])
+    kkt = np.block([[m, np.array([[1.0], [0.0]])], [np.array([[1.0, 0.0, 0.0]])]])
+    sol = np.linalg.solve(kkt, np.append(rhs, 0.0))
+    np.testing.assert_allclose(ddq, sol[:2], rtol=1e-12, atol=1e-12)
+    assert hold[0] == pytest.approx(sol[2], rel=1e-12) and np.isnan(hold[1])
+    # both stuck: the whole net torque is held; both slipping: nothing is
+    st2 = hw.StickState(stuck=[True, True], direction=[0.0, 0.0])
+    z, hold2 = hw._accel_and_hold(q, np.zeros(2), tau, p0, sp, st2)
+    assert np.array_equal(z, [0.0, 0.0]) and np.allclose(hold2, tau)
