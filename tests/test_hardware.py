@@ -501,3 +501,128 @@ def test_the_holding_torque_is_the_constraint_force():
     st2 = hw.StickState(stuck=[True, True], direction=[0.0, 0.0])
     z, hold2 = hw._accel_and_hold(q, np.zeros(2), tau, p0, sp, st2)
     assert np.array_equal(z, [0.0, 0.0]) and np.allclose(hold2, tau)
+
+
+def _lagged_drive(f=(30.0, 60.0), tau0=(0.5, -0.2)):
+    from scararepro.config import Actuator
+
+    d = hw.make_drive(Actuator(bandwidth=f))
+    d.tau = np.array(tau0)
+    return d
+
+
+def test_the_stick_step_takes_the_drive_torque_at_each_stage_time():
+    """No event, a lagged drive: the stick-slip step is sim.rk4_drive on the sign-law plant;
+    with a stuck joint, its reduced RK4 equals sim's with that joint's torque held by f_s."""
+    from dataclasses import replace
+
+    from scararepro.core.sim import rk4_drive
+
+    p = nominal_params("consistent")
+    sp = hw.StickParams(fc=(p.fc1, p.fc2), fs=(p.fc1, p.fc2), vs=0.01)
+    q, dq, u = np.array([0.2, 0.9]), np.array([0.8, -1.1]), np.array([6.0, -3.0])
+    for s0 in (0.0, 4e-4):
+        st = hw.initial_stick_state(dq)
+        got = hw.stick_substep(q, dq, _lagged_drive(), u, s0, 5e-4, p, sp, st)
+        want = rk4_drive(q, dq, _lagged_drive(), u, s0, 5e-4, replace(p, coulomb_width=0.0))
+        np.testing.assert_allclose(got[0], want[0], rtol=0, atol=1e-13)
+        np.testing.assert_allclose(got[1], want[1], rtol=0, atol=1e-12)
+    # a stuck joint below its static level: it stays put under the lagged torque
+    held = hw.StickParams(fc=(p.fc1, p.fc2), fs=(1e9, p.fc2), vs=0.01)
+    st = hw.StickState(stuck=[True, False], direction=[0.0, -1.0])
+    qn, vn = hw.stick_substep(q, np.array([0.0, -1.1]), _lagged_drive(), u, 4e-4, 5e-4, p, held, st)
+    assert qn[0] == q[0] and vn[0] == 0.0 and st.stuck == [True, False]
+
+
+def test_the_elastic_step_takes_the_drive_torque_at_each_stage_time():
+    """Against scipy's integration of the 8 states with the closed-form lagged torque."""
+    from dataclasses import replace
+
+    p = replace(nominal_params("consistent"), coulomb_width=0.05)
+    k, d, jm = np.array([3000.0, 1500.0]), np.array([5.0, 2.0]), np.array([0.5, 0.1])
+    u, wc, tau0 = np.array([4.0, -2.0]), (2 * math.pi * 30.0, 2 * math.pi * 60.0), (0.5, -0.2)
+    y0 = np.array([0.1, 0.5, 0.3, -0.2, 0.1, 0.5, 0.3, -0.2])
+
+    def f(t, y):
+        tau = np.array([hw.lag_torque(tau0[i], u[i], t, wc[i], math.inf) for i in (0, 1)])
+        return hw.elastic_rhs(y, tau, p, k, d, jm)
+
+    ref = solve_ivp(f, (0.0, 0.02), y0, rtol=1e-11, atol=1e-12, method="DOP853").y[:, -1]
+    y, h = y0.copy(), 2.5e-4
+    drive = _lagged_drive()
+    for i in range(80):
+        y = hw.rk4_elastic(y, drive, u, i * h, h, p, k, d, jm)
+    np.testing.assert_allclose(y, ref, rtol=0, atol=2e-8)
+
+
+@pytest.mark.parametrize("joint", [0, 1])
+def test_a_coasting_joint_stops_in_closed_form_on_either_axis(joint):
+    """The other joint held: M_jj v' = -c v - f stops at M/c ln(1 + c v0 / f)."""
+    p = nominal_params("consistent")
+    fc = (p.fc1, p.fc2)
+    fs = (fc[0], 1e9) if joint == 0 else (1e9, fc[1])
+    sp = hw.StickParams(fc=fc, fs=fs, vs=0.01)
+    drive = hw.make_drive(TrialConfig(name="x").plant.actuator)
+    q = np.array([0.0, 0.7])
+    m = mass_matrix(q, p)[joint, joint]
+    c, f, v0 = (p.v1, p.v2)[joint], fc[joint], -0.4
+    t_stop = m / c * math.log(1 + c * abs(v0) / f)
+    moved = -((m / c) * (abs(v0) + f / c) * (1 - math.exp(-c * t_stop / m)) - (f / c) * t_stop)
+    dq = np.zeros(2)
+    dq[joint] = v0
+    st = hw.initial_stick_state(dq)
+    for _ in range(200):
+        q, dq = hw.stick_substep(q, dq, drive, np.zeros(2), 0.0, 1e-3, p, sp, st)
+    assert st.stuck == [True, True] and np.array_equal(dq, [0.0, 0.0])
+    assert q[joint] - (0.0, 0.7)[joint] == pytest.approx(moved, abs=2e-8)
+
+
+def test_releasing_one_joint_can_release_the_other():
+    """Both stuck; joint 1's torque exceeds its static level. Once it slips, joint 2's
+    holding torque (the KKT multiplier with joint 1 free) exceeds f_s2 as well, although
+    its own torque alone did not: both are released, towards their holding torques."""
+    from dataclasses import replace
+
+    from scararepro.core.model import bias
+
+    p = nominal_params("consistent")
+    p0 = replace(p, fc1=0.0, fc2=0.0)
+    q = np.array([0.0, 0.3])
+    sp = hw.StickParams(fc=(0.5, 0.5), fs=(0.6, 0.6), vs=0.01)
+    tau = np.array([30.0, 0.55])  # |0.55| < f_s2: joint 2 alone would hold
+    m = mass_matrix(q, p0)
+    # joint 1 slipping (+), joint 2 held: its multiplier
+    rhs = tau - bias(q, np.zeros(2), p0) - np.array([0.6, 0.0])  # f = dir * stribeck(0) = f_s
+    kkt = np.block([[m, np.array([[0.0], [1.0]])], [np.array([[0.0, 1.0, 0.0]])]])
+    lam = np.linalg.solve(kkt, np.append(rhs, 0.0))[2]
+    assert lam < -0.6  # the coupling pulls joint 2 the other way, beyond f_s2
+    st = hw.StickState(stuck=[True, True], direction=[0.0, 0.0])
+    hw._update_stiction(q, np.zeros(2), tau, p0, sp, st)
+    assert st.stuck == [False, False] and st.direction == [1.0, -1.0]
+    # a small breakaway (0 < hold < 1) is still towards the hold
+    st2 = hw.StickState(stuck=[True, True], direction=[0.0, 0.0])
+    hw._update_stiction(
+        q, np.zeros(2), np.array([0.0, 0.7]), p0, hw.StickParams((0.5, 0.5), (1e9, 0.6), 0.01), st2
+    )
+    assert st2.stuck == [True, False] and st2.direction[1] == 1.0
+
+
+def test_the_holding_torque_on_the_second_joint():
+    """The mirror of test_the_holding_torque_is_the_constraint_force: joint 2 stuck."""
+    from dataclasses import replace
+
+    from scararepro.core.model import bias
+
+    p = nominal_params("consistent")
+    sp = hw.StickParams(fc=(p.fc1, p.fc2), fs=(p.fc1, 1e9), vs=0.01)
+    q, dq = np.array([0.3, 0.8]), np.array([-0.6, 0.0])
+    st = hw.StickState(stuck=[False, True], direction=[-1.0, 0.0])
+    tau = np.array([-3.0, 1.0])
+    p0 = replace(p, fc1=0.0, fc2=0.0)
+    ddq, hold = hw._accel_and_hold(q, dq, tau, p0, sp, st)
+    m = mass_matrix(q, p0)
+    rhs = tau - bias(q, dq, p0) - np.array([-hw.stribeck(0.6, p.fc1, p.fc1, 0.01), 0.0])
+    kkt = np.block([[m, np.array([[0.0], [1.0]])], [np.array([[0.0, 1.0, 0.0]])]])
+    sol = np.linalg.solve(kkt, np.append(rhs, 0.0))
+    np.testing.assert_allclose(ddq, sol[:2], rtol=1e-12, atol=1e-12)
+    assert hold[1] == pytest.approx(sol[2], rel=1e-12) and np.isnan(hold[0])

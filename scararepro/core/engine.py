@@ -532,12 +532,8 @@ def _stick_substep(q0, q1, dq0, dq1, s0, h, p, sp, stuck, sdir, dv, drive):
         else:
             dq1 = 0.0
         stuck[i] = True  # at rest: _stick_update releases it if it cannot hold
-        left -= hc
+        left -= hc  # as hardware.stick_substep: 0 only by rounding, then a step of length 0
         s += hc
-        if left <= 0.0:
-            ta0, ta1 = _drive_torque(dv, s, drive)
-            _stick_update(q1, dq0, dq1, ta0, ta1, p, sp, stuck, sdir)
-            return q0, q1, dq0, dq1
     return nq0, nq1, nv0, nv1
 
 

@@ -314,9 +314,6 @@ def stick_substep(q, dq, drive: Drive, u, s0: float, h: float, p: ArmParams, sp,
         dq = dq.copy()
         dq[i] = 0.0
         st.stuck[i] = True  # at rest: _update_stiction releases it if it cannot hold
-        left -= hc
+        left -= hc  # the rest of the step (0 only by rounding: then a step of length 0)
         s += hc
-        if left <= 0.0:
-            _update_stiction(q, dq, drive.torque(u, s), p0, sp, st)
-            return q, dq
     return qn, vn
