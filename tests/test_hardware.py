@@ -626,3 +626,28 @@ def test_the_holding_torque_on_the_second_joint():
     sol = np.linalg.solve(kkt, np.append(rhs, 0.0))
     np.testing.assert_allclose(ddq, sol[:2], rtol=1e-12, atol=1e-12)
     assert hold[1] == pytest.approx(sol[2], rel=1e-12) and np.isnan(hold[0])
+
+
+def test_after_a_stop_the_other_joint_slips_on_for_the_rest_of_the_step():
+    """Joint 2 coasts to rest inside a 1 ms step while joint 1 is driven: the coarse step
+    integrates joint 1 over the whole step (the crossing, then the remainder), so it agrees
+    with a 100 times finer one (measured 2.9e-7 rad; 2.4e-4 if the remainder were lost)."""
+    p = nominal_params("consistent")
+    sp = hw.StickParams(fc=(p.fc1, p.fc2), fs=(p.fc1, p.fc2), vs=0.01)
+
+    def run(h):
+        q, dq = np.array([0.0, 0.7]), np.array([1.0, 0.2])
+        st = hw.initial_stick_state(dq)
+        drive = hw.make_drive(TrialConfig(name="x").plant.actuator)
+        for _ in range(int(round(0.01 / h))):
+            q, dq = hw.stick_substep(q, dq, drive, np.array([40.0, 0.0]), 0.0, h, p, sp, st)
+        return q, dq, st.stuck
+
+    qf, vf, sf = run(1e-5)
+    qc, vc, sc = run(1e-3)
+    assert sf == sc == [False, True] and vc[1] == 0.0 and np.all(np.isfinite(vc))
+    np.testing.assert_allclose(qc, qf, rtol=0, atol=5e-6)
+
+
+def test_a_rate_limited_ramp_below_one_unit():
+    assert hw.lag_torque(0.0, 0.5, 0.25e-3, math.inf, 1000.0) == pytest.approx(0.25)
