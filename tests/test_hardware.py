@@ -651,3 +651,22 @@ def test_after_a_stop_the_other_joint_slips_on_for_the_rest_of_the_step():
 
 def test_a_rate_limited_ramp_below_one_unit():
     assert hw.lag_torque(0.0, 0.5, 0.25e-3, math.inf, 1000.0) == pytest.approx(0.25)
+
+
+@pytest.mark.parametrize(
+    "tau0, u, f, rate, s",
+    [
+        (0.0, 5.0, 50.0, 500.0, 0.010),  # ramp for 6.8 ms, then the exponential
+        (2.0, -3.0, 20.0, 300.0, 0.020),  # ramp down, then the exponential
+        (0.0, 5.0, 50.0, 500.0, 0.003),  # still on the ramp
+        (1.0, 1.2, 50.0, 500.0, 0.004),  # within the knee: the exponential from the start
+    ],
+)
+def test_lag_with_rate_limit_fixed_cases(tau0, u, f, rate, s):
+    """Deterministic companions of the hypothesis test: each branch of lag_torque."""
+    wc = 2 * math.pi * f
+    sol = solve_ivp(
+        lambda _t, y: [min(max(wc * (u - y[0]), -rate), rate)],
+        (0.0, s), [tau0], rtol=1e-12, atol=1e-13, max_step=s / 200,
+    )  # fmt: skip
+    assert hw.lag_torque(tau0, u, s, wc, rate) == pytest.approx(sol.y[0, -1], abs=1e-8)
