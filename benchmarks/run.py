@@ -278,32 +278,16 @@ def run_control(cfg) -> float:
 def _numba_plant():
     from numba import njit
 
-    from scararepro.core.engine import _fdyn
+    from scararepro.core.engine import _rk4_rigid
 
     @njit(cache=False)
     def replay(q, dq, u, arm, t, t_change, h):
         """The engine's RK4 of one sample per ``u`` row (engine._run's step 5)."""
         q0, q1, dq0, dq1 = q[0], q[1], dq[0], dq[1]
-        h6, hq = h / 6.0, 0.5 * h
         for k in range(u.shape[0]):
             u0, u1 = u[k, 0], u[k, 1]
             p = arm[0] if t[k] < t_change else arm[1]
-            k1v0, k1v1 = _fdyn(q0, q1, dq0, dq1, u0, u1, p)
-            k2q0 = dq0 + hq * k1v0
-            k2q1 = dq1 + hq * k1v1
-            k2v0, k2v1 = _fdyn(q0 + hq * dq0, q1 + hq * dq1, k2q0, k2q1, u0, u1, p)
-            k3q0 = dq0 + hq * k2v0
-            k3q1 = dq1 + hq * k2v1
-            k3v0, k3v1 = _fdyn(q0 + hq * k2q0, q1 + hq * k2q1, k3q0, k3q1, u0, u1, p)
-            k4q0 = dq0 + h * k3v0
-            k4q1 = dq1 + h * k3v1
-            k4v0, k4v1 = _fdyn(q0 + h * k3q0, q1 + h * k3q1, k4q0, k4q1, u0, u1, p)
-            nq0 = q0 + h6 * (((dq0 + 2.0 * k2q0) + 2.0 * k3q0) + k4q0)
-            nq1 = q1 + h6 * (((dq1 + 2.0 * k2q1) + 2.0 * k3q1) + k4q1)
-            dq0 = dq0 + h6 * (((k1v0 + 2.0 * k2v0) + 2.0 * k3v0) + k4v0)
-            dq1 = dq1 + h6 * (((k1v1 + 2.0 * k2v1) + 2.0 * k3v1) + k4v1)
-            q0 = nq0
-            q1 = nq1
+            q0, q1, dq0, dq1 = _rk4_rigid(q0, q1, dq0, dq1, u0, u1, u0, u1, u0, u1, p, h)
         return np.array([q0, q1, dq0, dq1])
 
     return replay
@@ -363,7 +347,7 @@ def plant_benchmark() -> dict | None:
     names = {
         "mujoco": f"MuJoCo {mujoco.__version__} RK4 (MujocoArm.step per sample)",
         "reference": "reference sim.rk4_step (numpy per step)",
-        "numba": "numba engine RK4 (engine._fdyn, compiled loop)",
+        "numba": "numba engine RK4 (engine._rk4_rigid, compiled loop)",
     }
     fns = {"mujoco": run_mujoco, "reference": run_reference, "numba": run_numba}
     times: dict[str, list[float]] = {k: [] for k in fns}

@@ -538,6 +538,29 @@ def _stick_substep(q0, q1, dq0, dq1, s0, h, p, sp, stuck, sdir, dv, drive):
 
 
 @njit(cache=True)
+def _rk4_rigid(q0, q1, dq0, dq1, ta0, ta1, tb0, tb1, tc0, tc1, p, h):
+    """One RK4 step of the rigid arm (sim._rk4): the torque ``ta``, ``tb``, ``tc`` at the
+    step's start, middle and end. Returns ``(q0, q1, dq0, dq1)``."""
+    hq = 0.5 * h
+    h6 = h / 6.0
+    k1v0, k1v1 = _fdyn(q0, q1, dq0, dq1, ta0, ta1, p)
+    k2q0 = dq0 + hq * k1v0
+    k2q1 = dq1 + hq * k1v1
+    k2v0, k2v1 = _fdyn(q0 + hq * dq0, q1 + hq * dq1, k2q0, k2q1, tb0, tb1, p)
+    k3q0 = dq0 + hq * k2v0
+    k3q1 = dq1 + hq * k2v1
+    k3v0, k3v1 = _fdyn(q0 + hq * k2q0, q1 + hq * k2q1, k3q0, k3q1, tb0, tb1, p)
+    k4q0 = dq0 + h * k3v0
+    k4q1 = dq1 + h * k3v1
+    k4v0, k4v1 = _fdyn(q0 + h * k3q0, q1 + h * k3q1, k4q0, k4q1, tc0, tc1, p)
+    nq0 = q0 + h6 * (((dq0 + 2.0 * k2q0) + 2.0 * k3q0) + k4q0)
+    nq1 = q1 + h6 * (((dq1 + 2.0 * k2q1) + 2.0 * k3q1) + k4q1)
+    ndq0 = dq0 + h6 * (((k1v0 + 2.0 * k2v0) + 2.0 * k3v0) + k4v0)
+    ndq1 = dq1 + h6 * (((k1v1 + 2.0 * k2v1) + 2.0 * k3v1) + k4v1)
+    return nq0, nq1, ndq0, ndq1
+
+
+@njit(cache=True)
 def _run(
     fp, ip, arm, t, qr, dqr, ddqr, noise, fault, cen, chi_cen, w1_0, c_0, sat, asat,
     mjstep, mjaddr, mjqpos, mjqvel, mjctrl, ser,
@@ -972,22 +995,7 @@ def _run(
                 dth1 = dth1 + h6 * (((b11 + 2.0 * b21) + 2.0 * b31) + b41)
                 q0, q1, th0, th1 = nq0, nq1, nt0, nt1
                 continue
-            k1v0, k1v1 = _fdyn(q0, q1, dq0, dq1, ta0, ta1, p)
-            k2q0 = dq0 + hq * k1v0
-            k2q1 = dq1 + hq * k1v1
-            k2v0, k2v1 = _fdyn(q0 + hq * dq0, q1 + hq * dq1, k2q0, k2q1, tb0, tb1, p)
-            k3q0 = dq0 + hq * k2v0
-            k3q1 = dq1 + hq * k2v1
-            k3v0, k3v1 = _fdyn(q0 + hq * k2q0, q1 + hq * k2q1, k3q0, k3q1, tb0, tb1, p)
-            k4q0 = dq0 + h * k3v0
-            k4q1 = dq1 + h * k3v1
-            k4v0, k4v1 = _fdyn(q0 + h * k3q0, q1 + h * k3q1, k4q0, k4q1, tc0, tc1, p)
-            nq0 = q0 + h6 * (((dq0 + 2.0 * k2q0) + 2.0 * k3q0) + k4q0)
-            nq1 = q1 + h6 * (((dq1 + 2.0 * k2q1) + 2.0 * k3q1) + k4q1)
-            dq0 = dq0 + h6 * (((k1v0 + 2.0 * k2v0) + 2.0 * k3v0) + k4v0)
-            dq1 = dq1 + h6 * (((k1v1 + 2.0 * k2v1) + 2.0 * k3v1) + k4v1)
-            q0 = nq0
-            q1 = nq1
+            q0, q1, dq0, dq1 = _rk4_rigid(q0, q1, dq0, dq1, ta0, ta1, tb0, tb1, tc0, tc1, p, h)
         if drive:  # Drive.end_sample
             tau0 = _lag_torque(tau0, u0, ts, wc0, rt0)
             tau1 = _lag_torque(tau1, u1, ts, wc1, rt1)
@@ -1157,10 +1165,11 @@ def check_supported(cfg: TrialConfig) -> Variants:
     :func:`prepare` and so :func:`run`. It compiles the saturations (once per process).
     """
     if cfg.plant.engine == "mujoco":
-        try:
-            import mujoco  # noqa: F401
-        except ImportError:
-            raise EngineUnsupported("plant.engine mujoco needs the mujoco package") from None
+        from scararepro.core.mujoco_plant import missing
+
+        why = missing()
+        if why:
+            raise EngineUnsupported(why)
     c = cfg.controller
     sat = satmod.SATURATIONS.get(cfg.saturation.kind)
     asat_name = cfg.saturation.kind if c.adaptation_signal == "saturation" else "sin_atan"

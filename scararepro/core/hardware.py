@@ -22,7 +22,7 @@ this order; ``tests/test_engine.py`` holds the two equal.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -62,10 +62,12 @@ class Drive:
     wc: tuple[float, float]
     rate: tuple[float, float]
     tau: np.ndarray
+    #: Neither a lag nor a rate limit: the torque is the command (fixed at construction).
+    ideal: bool = field(init=False)
 
-    @property
-    def ideal(self) -> bool:
-        return all(math.isinf(w) and math.isinf(r) for w, r in zip(self.wc, self.rate, strict=True))
+    def __post_init__(self) -> None:
+        pairs = zip(self.wc, self.rate, strict=True)
+        self.ideal = all(math.isinf(w) and math.isinf(r) for w, r in pairs)
 
     def torque(self, u: np.ndarray, s: float) -> np.ndarray:
         """The joint torque ``s`` seconds into the sample with held command ``u``."""
@@ -80,11 +82,12 @@ class Drive:
 
 
 def make_drive(actuator) -> Drive:
-    """The :class:`Drive` of a ``plant.actuator`` section."""
+    """The :class:`Drive` of a ``plant.actuator`` section (``None``: the ideal drive)."""
     inf = math.inf
-    bw = actuator.bandwidth
+    bw = actuator.bandwidth if actuator is not None else None
+    rl = actuator.rate_limit if actuator is not None else None
     wc = (2 * math.pi * bw[0], 2 * math.pi * bw[1]) if bw is not None else (inf, inf)
-    rate = tuple(actuator.rate_limit) if actuator.rate_limit is not None else (inf, inf)
+    rate = tuple(rl) if rl is not None else (inf, inf)
     return Drive(wc=wc, rate=rate, tau=np.zeros(2))  # type: ignore[arg-type]
 
 

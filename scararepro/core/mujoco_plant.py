@@ -188,13 +188,24 @@ def mjcf(
 """  # noqa: E501
 
 
+#: Why ``plant.engine: mujoco`` cannot run here (the one message: scenario, engine, here).
+MISSING = "plant.engine mujoco needs the mujoco package: pip install 'scararepro[mujoco]'"
+
+
+def missing() -> str | None:
+    """:data:`MISSING` if the ``mujoco`` package cannot be imported, else None."""
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        return MISSING
+    return None
+
+
 def _mujoco() -> Any:
     try:
         import mujoco
     except ImportError as exc:  # pragma: no cover - exercised only without the extra
-        raise ImportError(
-            "plant.engine: mujoco needs the optional extra: pip install 'scararepro[mujoco]'"
-        ) from exc
+        raise ImportError(MISSING) from exc
     return mujoco
 
 

@@ -140,10 +140,9 @@ def plant_problem(cfg: TrialConfig) -> str | None:
             )
         if why:
             return f"plant.engine mujoco: {why}"
-        try:
-            import mujoco  # noqa: F401
-        except ImportError:
-            return "plant.engine mujoco needs the mujoco package: pip install 'scararepro[mujoco]'"
+        from scararepro.core.mujoco_plant import missing
+
+        return missing()
     return None
 
 

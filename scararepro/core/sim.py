@@ -91,7 +91,7 @@ class _TruePlant:
             self.kind = "mujoco"
             self.mj = mujoco_arm(cfg, p)
             self.mj.reset(q, dq)
-            self.drive = hw.make_drive(type(pc.actuator)())  # the lag is MuJoCo's filter
+            self.drive = hw.make_drive(None)  # the lag is MuJoCo's filter actuator
         elif not el.is_off():
             self.kind = "elastic"
             self.k = np.array(el.stiffness, dtype=float)
@@ -102,6 +102,7 @@ class _TruePlant:
             self.kind = "stick"
             self.stick = pc.friction.stick
             self.st = hw.initial_stick_state(dq)
+            self.sp = hw.stick_params(p, self.stick)
 
     def sensed(self) -> tuple[np.ndarray, np.ndarray]:
         """The state the encoder reads: the link, or the motor of an elastic joint."""
@@ -122,15 +123,13 @@ class _TruePlant:
                 self.y = hw.rk4_elastic(self.y, drive, u, i * h, h, p, self.k, self.d, self.jm)
             self.q, self.dq = self.y[0:2].copy(), self.y[2:4].copy()
         elif self.kind == "stick":
-            sp = hw.stick_params(p, self.stick)
+            if p is not self.p:  # the payload change: the friction levels of the new plant
+                self.sp = hw.stick_params(p, self.stick)
             for i in range(sub):
                 self.q, self.dq = hw.stick_substep(
-                    self.q, self.dq, drive, u, i * h, h, p, sp, self.st
+                    self.q, self.dq, drive, u, i * h, h, p, self.sp, self.st
                 )
-        elif drive.ideal:
-            for _ in range(sub):
-                self.q, self.dq = rk4_step(self.q, self.dq, u, p, h)
-        else:
+        else:  # rigid: rk4_drive is rk4_step's arithmetic when the drive is ideal
             for i in range(sub):
                 self.q, self.dq = rk4_drive(self.q, self.dq, drive, u, i * h, h, p)
         self.p = p
