@@ -670,3 +670,22 @@ def test_lag_with_rate_limit_fixed_cases(tau0, u, f, rate, s):
         (0.0, s), [tau0], rtol=1e-12, atol=1e-13, max_step=s / 200,
     )  # fmt: skip
     assert hw.lag_torque(tau0, u, s, wc, rate) == pytest.approx(sol.y[0, -1], abs=1e-8)
+
+
+def test_run_and_sweep_refuse_an_unresolved_plant_before_anything_runs(cli, tmp_path):
+    """One line naming the file, the trial and the key, exit 2, nothing written."""
+    cfg = PAPER / "exp2-saturations.yaml"
+    out = tmp_path / "runs"
+    res = cli("run", cfg, "--set", "plant.elasticity.stiffness=30000.0", "--out", out)
+    assert res.exit_code == 2 and not out.exists()
+    line = res.stderr.strip()
+    assert "\n" not in line and line.startswith(f"error: {cfg}: trial 'sat': plant.elasticity:")
+    assert "timing.substeps to at least 2" in line
+    spec = tmp_path / "s.yaml"
+    spec.write_text(
+        f"base: {cfg}\nsweep:\n  grid:\n    plant.actuator.bandwidth: [50.0, 1000.0]\n",
+        encoding="utf-8",
+    )
+    res = cli("sweep", spec, "--out", out)
+    assert res.exit_code == 2 and not out.exists()
+    assert "plant.actuator.bandwidth: a 1000 Hz lag" in res.stderr

@@ -318,11 +318,17 @@ def report(
 
 
 def _check_references(file: Path, trials) -> None:
-    """Exit 2 naming the trial if a Cartesian reference leaves the arm's workspace."""
+    """Exit 2 naming the trial if a Cartesian reference leaves the arm's workspace, or if
+    its true plant cannot be simulated as configured (:func:`scenario.plant_problem`)."""
+    from scararepro.core.scenario import plant_problem
     from scararepro.core.trajectories import unreachable
 
     seen: set[str] = set()
     for cfg in trials:
+        if cfg.source == "sim":
+            why = plant_problem(cfg)
+            if why:
+                fail(f"{file}: trial {cfg.name!r}: {why}")
         if cfg.source != "sim" or cfg.trajectory.space != "cartesian":
             continue
         key = repr((cfg.trajectory, cfg.timing.T, cfg.timing.Ts))
