@@ -30,10 +30,14 @@ import pytest
 import yaml
 from conftest import REPO
 
+from scararepro.config import load_experiment
 from scararepro.report import build as report
 from scararepro.report import check as check_report
 from scararepro.report.figures import BODY_PT
 from scararepro.results.runner import run_experiment
+from scararepro.sweeps.executors import SerialExecutor
+from scararepro.sweeps.run import run_sweep
+from scararepro.sweeps.spec import load_sweep
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 POPPLER = ("pdftoppm", "pdftotext", "pdffonts")
@@ -69,11 +73,12 @@ document.getElementById('f').addEventListener('load', function () {
   var w = this.contentWindow, d = w.document, out = {};
   try {
     var body = d.body, bodyPx = parseFloat(w.getComputedStyle(body).fontSize);
-    var figs = Array.from(d.querySelectorAll('figure svg')), sizes = [];
+    var figs = Array.from(d.querySelectorAll('figure svg')), sizes = [], ids = [];
     var minFont = 1e9;
     figs.forEach(function (svg) {
       var r = svg.getBoundingClientRect(), vb = svg.viewBox && svg.viewBox.baseVal;
       sizes.push([r.width, r.height]);
+      var fig = svg.closest('figure'); ids.push(fig ? fig.id : '');
       if (!(r.width > 0 && vb && vb.width > 0)) return;
       var k = r.width / vb.width;
       svg.querySelectorAll('text').forEach(function (t) {
@@ -87,7 +92,7 @@ document.getElementById('f').addEventListener('load', function () {
     });
     out = {scrollWidth: d.documentElement.scrollWidth, innerWidth: w.innerWidth,
            bodyFont: w.getComputedStyle(body).fontFamily, bodyPx: bodyPx,
-           figureSizes: sizes, minFigFontPx: minFont, wideRight: wideRight,
+           figureSizes: sizes, figureIds: ids, minFigFontPx: minFont, wideRight: wideRight,
            tables: d.querySelectorAll('table').length,
            tablesOutsideBox: Array.from(d.querySelectorAll('table')).filter(function (t) {
              return !(t.parentElement && t.parentElement.classList.contains('wide')); }).length,
@@ -101,8 +106,6 @@ document.getElementById('f').addEventListener('load', function () {
 
 
 def _run(tmp: Path, name: str, defaults: dict, trials: list[dict], out: Path) -> None:
-    from scararepro.config import load_experiment
-
     path = tmp / f"{name}.yaml"
     doc = {"experiment": name, "defaults": defaults, "trials": trials}
     path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
@@ -128,6 +131,19 @@ def built(tmp_path_factory) -> Path:
         {"name": "sin_atan", "saturation": {"kind": "sin_atan"}},
     ], runs)  # fmt: skip
     fake_sweep(runs, name="study-saturations", by_variant=True)
+    # a logged trial and its simulation twin (the example config and its sample log)
+    run_experiment(load_experiment(REPO / "configs/examples/hardware-vs-sim.yaml"), runs)
+    # the hardware study, two plants x 2 replicates at T = 1 s
+    hw = tmp / "hw.yaml"
+    hw.write_text(
+        f"base: {REPO / 'configs/paper/exp2-saturations.yaml'}\n"
+        "defaults:\n  plant: {noise: {q_std: 1.0e-5}}\n  timing: {T: 1.0, Ts: 0.002}\n"
+        "sweep:\n  name: study-hardware-realism\n  zip:\n"
+        "    notes: [ideal plant, lag 20 Hz]\n    plant.actuator.bandwidth: [null, 20]\n"
+        "  replicates: 2\n  base_seed: 0\n",
+        encoding="utf-8",
+    )
+    run_sweep(load_sweep(hw), runs, executor=SerialExecutor(), engine="auto")
     out = tmp / "reports"
     report.build_report(runs, out, pdf=True)
     return out
@@ -192,6 +208,31 @@ def test_every_figure_renders_and_its_text_is_legible(built, measured, width):
     assert m["bodyPx"] == pytest.approx(BODY_PX, abs=0.01)
     floor = m["bodyPx"] if width >= 1000 else MIN_NARROW_FIG_PX
     assert m["minFigFontPx"] >= floor - 0.01, m["minFigFontPx"]
+
+
+#: Figures added by issue 25 (point 4): the hardware study's ratios and the log/sim overlay.
+NEW_FIGURES = ("fig-hardware-study", "fig14")
+
+
+@pytest.mark.parametrize("width", WIDTHS)
+def test_difference_hardware_and_log_figures_render(built, measured, width):
+    """The figures that show the differences: Figs. 9-11 carry their difference panels, the
+    hardware study and the log/twin overlay are drawn, each at a visible size."""
+    m = measured[width]
+    sizes = dict(zip(m["figureIds"], m["figureSizes"], strict=True))
+    for fid in ("fig09", "fig10", "fig11", *NEW_FIGURES):
+        w, h = sizes[fid]
+        assert w > 0.8 * min(width, 700) * 0.5 and h > w * 0.3, (fid, w, h)
+    page = (built / "index.html").read_text(encoding="utf-8")
+    fig11 = page[page.index('<figure id="fig11"') :]
+    fig11 = fig11[: fig11.index("</figure>")]
+    assert "Running IAE(t) / IAE(t) of sin_atan" in fig11 and "minus ||e|| of sin_atan" in fig11
+    assert "q1 log - twin" in page
+    from scararepro.report.hardware_section import paper_ratios
+    from scararepro.report.reference import load_reference
+
+    rs, rt = paper_ratios(load_reference())  # the packaged table's, drawn in the legend
+    assert f"sat / sin_atan: paper {rs:.3f}" in page and f"tanh / sin_atan: paper {rt:.3f}" in page
 
 
 def test_computed_font_is_sans(measured):

@@ -122,3 +122,22 @@ def test_a_tiny_real_run_goes_through_the_report_path(tmp_path):
     gen = sweep_section.render(tmp_path / "runs", tmp_path / "fig")
     assert "Labelled cases" in gen and 'href="#hardware-study"' in gen
     assert gen.count("/ ideal plant</td>") == 3 and gen.count("/ lag 20 Hz</td>") == 3
+
+
+def test_render_draws_the_figure_with_the_papers_ratios(tmp_path):
+    """render(..., fig_dir) adds the study's figure: files saved, inline SVG, a caption
+    naming the paper's ratios from the packaged table (never retyped)."""
+    ref = load_reference()
+    df = _table({hs.IDEAL: IDEAL, "paper-like": {"sat": 48.3, "tanh": 42.5, "sin_atan": 44.3}})
+    runs = tmp_path / "runs" / hs.STUDY
+    runs.mkdir(parents=True)
+    rs, rt = hs.paper_ratios(ref)
+    pts = hs.analyse(df)
+    html = hs.figure_html(pts, (rs, rt), tmp_path / "fig")
+    for ext in ("svg", "png", "pdf"):
+        assert (tmp_path / "fig" / f"{hs.FIGURE_ID}.{ext}").stat().st_size > 0
+    assert html.count("<svg") == 1 and f"({rs:.3f} and {rt:.3f}" in html
+    # the drawn rows are the analysed points: means at the ratios, no verdict hollow
+    rows = hs.ratio_rows(pts)
+    assert [r.label for r in rows] == [p.label for p in pts]
+    assert rows[1].ratios["sat"][0] == pts[1].rho_sat.mean and rows[1].verdict

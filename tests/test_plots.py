@@ -238,3 +238,158 @@ def test_histogram_range_is_robust_to_the_initial_transient():
     assert r.above > 0.01 * r.n and r.high < np.percentile(e, 99.0)
     tails = plots.hist_tails([plots.Variant("v", s)])
     assert [(trial, e) for trial, e, _ in tails] == [("v", "e1"), ("v", "e2")]
+
+
+# ------------------------------------------------------------------ differences (issue 25.4)
+@pytest.fixture
+def saturations() -> list[plots.Variant]:
+    """Exp. 2's three variants; sin_atan is the ratio reference (Table 2)."""
+    return [
+        plots.Variant("sat", series(shift=0.003), saturation="sat"),
+        plots.Variant("tanh", series(shift=-0.001), saturation="tanh"),
+        plots.Variant("sin_atan", series(shift=0.0), saturation="sin_atan"),
+    ]
+
+
+def diff_figures(v) -> dict[str, Figure]:
+    return {
+        "tip": plots.fig_tip_path(v, against="sin_atan"),
+        "joints": plots.fig_joint_tracking(v, against="sin_atan"),
+        "norm": plots.fig_error_norm(v, against="sin_atan"),
+        "log_sim": plots.fig_log_vs_sim(plots.Variant("log", v[0].series, source="log"), v[2]),
+    }
+
+
+def test_error_norm_difference_and_running_iae_ratio_panels(saturations):
+    from scararepro.core import metrics
+
+    fig = plots.fig_error_norm(saturations, against="sin_atan")
+    norm, diff, ratio = fig.axes
+    assert len(norm.get_lines()) == 3  # every variant in the top panel
+    assert labels(diff)[:2] == ["sat", "tanh"] and labels(ratio)[:2] == ["sat", "tanh"]
+    base = saturations[2].series
+    for k, v in enumerate(saturations[:2]):
+        s = v.series
+        want = (np.hypot(s["e1"], s["e2"]) - np.hypot(base["e1"], base["e2"])) * DEG
+        np.testing.assert_allclose(diff.get_lines()[k].get_ydata(), want, rtol=1e-12, atol=1e-15)
+        # the running ratio ends at the table's IAE ratio, IAE from core.metrics (eq. 48)
+        t = s["t"].to_numpy()
+        iae_v = metrics.iae(t, s[["e1", "e2"]].to_numpy())
+        iae_b = metrics.iae(t, base[["e1", "e2"]].to_numpy())
+        assert ratio.get_lines()[k].get_ydata()[-1] == pytest.approx(iae_v / iae_b, rel=1e-12)
+        assert diff.get_lines()[k].get_color() == plots.variant_style(v.saturation)["color"]
+    assert diff.get_ylabel() == "Δ||e|| [deg]" and ratio.get_ylabel() == "IAE(t) ratio [-]"
+    # the zero and one lines
+    assert diff.get_lines()[-1].get_ydata()[0] == 0 and ratio.get_lines()[-1].get_ydata()[0] == 1
+
+
+def test_no_difference_panels_without_a_finished_base(saturations):
+    """The base diverged, is absent, or is alone: the paper's single panel, nothing else."""
+    diverged = [*saturations[:2], plots.Variant("sin_atan", series(), status="diverged")]
+    for vs, against in ((diverged, "sin_atan"), (saturations, "nope"),
+                        (saturations[2:], "sin_atan"), (saturations, None)):  # fmt: skip
+        assert len(plots.fig_error_norm(vs, against=against).axes) == 1
+        assert len(plots.fig_joint_tracking(vs, against=against).axes) == 2
+        assert len(plots.fig_tip_path(vs, against=against).axes) == 1
+
+
+def test_joint_and_tip_difference_panels_subtract_the_base(saturations):
+    fig = plots.fig_joint_tracking(saturations, against="sin_atan")
+    assert len(fig.axes) == 4
+    b = saturations[2].series
+    for j in (1, 2):
+        ax = fig.axes[1 + j]
+        assert ax.get_ylabel() == f"Δq{j} [deg]"
+        np.testing.assert_allclose(
+            ax.get_lines()[0].get_ydata(),
+            (saturations[0].series[f"q{j}"] - b[f"q{j}"]) * DEG, rtol=1e-12, atol=1e-15,
+        )  # fmt: skip
+    tip = plots.fig_tip_path(saturations, against="sin_atan")
+    assert len(tip.axes) == 2 and tip.axes[1].get_ylabel() == "d - d(sin_atan) [mm]"
+    assert tip.axes[1].get_xlabel() == "t [s]"
+
+
+def test_difference_interpolates_another_time_grid():
+    """A log at 100 Hz against a twin at 1 kHz: the twin is interpolated onto the log's
+    times, exactly for a linear signal; only the time both cover is drawn."""
+    t = np.linspace(0.0, 2.0, 2001)
+    twin = plots.Variant("twin", pd.DataFrame({"t": t, "q1": 3.0 * t}))
+    tl = np.arange(0.0, 2.5, 0.01)
+    log = plots.Variant("log", pd.DataFrame({"t": tl, "q1": 3.0 * tl + 0.25}))
+    tt, d = plots.difference(log, twin, lambda v: v.col("q1"))
+    assert tt[0] == 0.0 and tt[-1] <= 2.0 and len(tt) == 201
+    np.testing.assert_allclose(d, 0.25, rtol=1e-12)
+
+
+def test_running_iae_ends_at_iae():
+    from scararepro.core import metrics
+
+    rng = np.random.default_rng(3)
+    t = np.sort(rng.uniform(0, 5, 400))
+    e = rng.standard_normal((400, 2))
+    r = metrics.running_iae(t, e)
+    assert r[0] == 0.0 and np.all(np.diff(r) >= 0)
+    assert r[-1] == pytest.approx(metrics.iae(t, e), rel=1e-12)
+
+
+def test_log_vs_sim_overlays_q_e_u_and_their_differences(saturations):
+    sim = saturations[2]
+    s = sim.series.iloc[::10].reset_index(drop=True).copy()  # 10x coarser, as a log
+    s["q1"] += 0.01
+    s["u2"] -= 0.5
+    log = plots.Variant("logged", s, source="log")
+    fig = plots.fig_log_vs_sim(log, sim)
+    assert len(fig.axes) == 12
+    ylab = [a.get_ylabel() for a in fig.axes]
+    assert ylab[:4] == ["q1 [deg]", "q2 [deg]", "Δq1 [deg]", "Δq2 [deg]"]
+    assert ylab[-2:] == ["Δu1 [norm.]", "Δu2 [norm.]"]
+    assert labels(fig.axes[0])[:2] == ["sin_atan", "logged [log]"]
+    # the differences hold exactly what was added; every other one is zero
+    np.testing.assert_allclose(fig.axes[2].get_lines()[0].get_ydata(), 0.01 * DEG, rtol=1e-9)
+    np.testing.assert_allclose(fig.axes[11].get_lines()[0].get_ydata(), -0.5, rtol=1e-9)
+    np.testing.assert_allclose(fig.axes[3].get_lines()[0].get_ydata(), 0.0, atol=1e-12)
+
+
+def test_hardware_ratios_marks_ours_with_intervals_and_the_papers():
+    rows = [
+        plots.RatioRow("ideal", {"sat": (0.97, 0.96, 0.98), "tanh": (0.99, 0.985, 0.995)}),
+        plots.RatioRow("lost", {"sat": (9.0, 8.0, 10.0), "tanh": (0.2, 0.1, 0.3)}, verdict=False),
+    ]
+    paper = {"sat": 1.09, "tanh": 0.96}
+    fig = plots.fig_hardware_ratios(rows, paper)
+    (a,) = fig.axes
+    lines = a.get_lines()
+    vlines = [ln for ln in lines if len(ln.get_xdata()) == 2 and ln.get_xdata()[0] ==
+              ln.get_xdata()[1] and tuple(ln.get_ydata()) == (0, 1)]  # fmt: skip
+    assert sorted(float(ln.get_xdata()[0]) for ln in vlines) == [0.96, 1.0, 1.09]
+    dots = [ln for ln in lines if ln.get_marker() == "o" and len(ln.get_xdata()) == 1]
+    assert sorted(float(ln.get_xdata()[0]) for ln in dots) == [0.97, 0.99]
+    bars = [ln for ln in lines if ln.get_marker() in ("None", "") and len(ln.get_xdata()) == 2
+            and ln.get_ydata()[0] == ln.get_ydata()[1]]  # fmt: skip
+    assert sorted(tuple(float(x) for x in ln.get_xdata()) for ln in bars) == [
+        (0.96, 0.98), (0.985, 0.995)]  # fmt: skip
+    # the lost plant's ratios lie outside the range: hollow triangles at its edges
+    tri = [ln for ln in lines if ln.get_marker() in ("<", ">")]
+    lo, hi = a.get_xlim()
+    assert {ln.get_marker() for ln in tri} == {"<", ">"}
+    assert all(ln.get_markerfacecolor() == "white" for ln in tri)
+    assert sorted(float(ln.get_xdata()[0]) for ln in tri) == pytest.approx([lo, hi])
+    assert [t.get_text() for t in a.get_yticklabels()] == ["ideal", "lost"]
+
+
+def test_difference_figures_are_readable(saturations):
+    """The new figures keep the house rules: units on every axis, legends outside the data,
+    text at least the body size."""
+    with matplotlib.rc_context(figures.RC):
+        for name, fig in diff_figures(saturations).items():
+            fig.draw_without_rendering()
+            for a in fig.axes:
+                for label in (a.get_xlabel(), a.get_ylabel()):
+                    if label:
+                        assert re.search(r"\[[^\]]+\]$", label), f"{name}: {label!r}"
+            legends = [*fig.legends, *(a.get_legend() for a in fig.axes if a.get_legend())]
+            for leg in legends:
+                for a in fig.axes:
+                    assert not leg.get_window_extent().overlaps(a.get_window_extent()), name
+            sizes = [t.get_fontsize() for t in fig.findobj(Text) if t.get_text().strip()]
+            assert min(sizes) >= figures.BODY_PT, name

@@ -35,6 +35,23 @@ def iae(t: np.ndarray, e: np.ndarray) -> float:
     return _trapz(np.abs(e).sum(axis=1), t)
 
 
+def running_iae(t: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """``int_0^t (|e_1| + |e_2|) dt'`` at every sample ``t_k`` (eq. 48 up to ``t_k``).
+
+    The cumulative trapezoidal sum of :func:`iae`'s integrand, so its last value is
+    :func:`iae` (to round-off) and its first is 0; the figures' running IAE ratio.
+
+    >>> t = np.linspace(0.0, 2.0, 201); e = np.stack([np.ones_like(t), -np.ones_like(t)], 1)
+    >>> r = running_iae(t, e); float(r[0]), round(float(r[100]), 12), round(float(r[-1]), 12)
+    (0.0, 2.0, 4.0)
+    """
+    y = np.abs(e).sum(axis=1)
+    out = np.zeros(len(t))
+    if len(t) > 1:
+        out[1:] = np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(t))
+    return out
+
+
 def itae(t: np.ndarray, e: np.ndarray) -> float:
     """``int_0^T t (|e_1| + |e_2|) dt`` (eq. 48)."""
     return _trapz(t * np.abs(e).sum(axis=1), t)

@@ -402,6 +402,17 @@ def hist_tail_text(variants) -> str:
     )
 
 
+def difference_base(spec: PaperExperiment, exp: ExperimentData) -> str | None:
+    """The trial the difference panels of Figs. 4-6 and 9-11 subtract: the table's ratio
+    reference (:data:`scararepro.report.claims.RATIO_REFERENCE`), when it ran to the end and
+    another trial is there to compare; else None (no difference panels)."""
+    key = claims.RATIO_REFERENCE[spec.table]
+    t = exp.trial(key)
+    if t is None or t.status != "ok" or len(exp.trials) < 2:
+        return None
+    return key
+
+
 def experiment_figures(
     spec: PaperExperiment, exp: ExperimentData, fig_dir: Path
 ) -> list[FigureOut]:
@@ -420,16 +431,34 @@ def experiment_figures(
     f_path, f_joint, f_norm, f_ctl, f_hist = spec.figures
     deci = (f"Lines drawn with at most {plots.MAX_POINTS} points per series "
             "(minimum and maximum of each bucket of samples).")  # fmt: skip
+    base = difference_base(spec, exp)
+    if base is None:
+        d_path = d_joint = d_norm = ""
+    else:
+        others = "each other variant"
+        rng = (f"Difference panels: y-range the {plots.DIFF_PERCENTILES[0]:g}\u2013"
+               f"{plots.DIFF_PERCENTILES[1]:g} % percentiles of their samples.")  # fmt: skip
+        d_path = (f" Lower panel: {others}'s tip distance from the reference point at the same "
+                  f"time [mm] minus {base}'s (the ratio reference of Table "
+                  f"{spec.table_number}); below zero is nearer the reference. {rng}")  # fmt: skip
+        d_joint = (f" Lower panels: {others}'s q1 and q2 minus {base}'s [{u}] (equal to the "
+                   f"error difference, the reference being the same). {rng}")  # fmt: skip
+        d_norm = (f" Middle: {others}'s ||e|| minus {base}'s [{u}]. Bottom: its running IAE "
+                  f"ratio IAE(t) / IAE(t) of {base} [-], IAE(t) the integral of eq. (48) up "
+                  f"to t, drawn once {base}'s IAE(t) exceeds "
+                  f"{plots.RATIO_START_FRACTION:g} of its final value; its value at the end "
+                  f"is the IAE ratio of Table {spec.table_number}. {rng}")  # fmt: skip
     items = [
-        (f_path, "Tip path", plots.fig_tip_path(variants),
+        (f_path, "Tip path", plots.fig_tip_path(variants, against=base),
          "Cartesian tip path (x, y) [m] followed with each variant (solid) and the "
-         "reference path (dashed), from forward kinematics of the joint angles.", all_src),
-        (f_joint, "Joint tracking", plots.fig_joint_tracking(variants),
-         f"Joint angles q1 (top) and q2 (bottom) [{u}] of each variant (solid) and the "
-         f"reference (dashed) against time. {deci}", all_src),
-        (f_norm, "Error norm", plots.fig_error_norm(variants),
-         f"Error norm ||e|| = sqrt(e1^2 + e2^2) [{u}] against time for each variant. {deci}",
+         "reference path (dashed), from forward kinematics of the joint angles." + d_path,
          all_src),
+        (f_joint, "Joint tracking", plots.fig_joint_tracking(variants, against=base),
+         f"Joint angles q1 (top) and q2 (bottom) [{u}] of each variant (solid) and the "
+         f"reference (dashed) against time. {deci}" + d_joint, all_src),
+        (f_norm, "Error norm", plots.fig_error_norm(variants, against=base),
+         f"Error norm ||e|| = sqrt(e1^2 + e2^2) [{u}] against time for each variant. {deci}"
+         + d_norm, all_src),
         (f_ctl, "Control actions", plots.fig_control(ctl_v),
          f"Control actions u1 (top) and u2 (bottom) and the neural compensation delta_hat "
          f"(eq. 19) of trial {ctl.name} ({ctl.metrics.get('controller', '?')} + "
@@ -487,6 +516,50 @@ def saturation_figure(fig_dir: Path) -> FigureOut:
         f"({desc}). No trial data.",
         [], inline_svg(svg, "fig02"),
     )  # fmt: skip
+
+
+def log_twins(exp: ExperimentData) -> list[tuple[TrialData, TrialData]]:
+    """``(logged trial, simulation twin)`` pairs of ``exp``: each log trial with the first
+    simulated trial (in the experiment's order) of the same controller and saturation."""
+    sims = [t for t in exp.trials if t.source == "sim"]
+    out = []
+    for t in exp.trials:
+        if t.source != "log":
+            continue
+        key = (t.metrics.get("controller"), t.metrics.get("saturation"))
+        twin = next((s for s in sims if (s.metrics.get("controller"),
+                                         s.metrics.get("saturation")) == key), None)  # fmt: skip
+        if twin is not None:
+            out.append((t, twin))
+    return out
+
+
+def log_twin_figures(exp: ExperimentData, fig_dir: Path, first: int) -> list[FigureOut]:
+    """One figure per :func:`log_twins` pair of ``exp`` (with series), numbered from ``first``:
+    q, e and u of the log over its twin, and their differences."""
+    from scararepro.report import plots
+
+    variants = {v.trial: v for v in _variants(exp)}
+    out = []
+    for k, (log, twin) in enumerate(log_twins(exp)):
+        lv, sv = variants[log.name], variants[twin.name]
+        fig = plots.fig_log_vs_sim(lv, sv)
+        fid = f"fig{first + k:02d}"
+        svg = save_figure(fig, fig_dir, fid)
+        caption = (
+            f"Logged trial {log.name} (black, dashed) over its simulation twin {twin.name} "
+            f"(solid; the first simulated trial with the same controller and saturation, "
+            f"{twin.metrics.get('controller', '?')} + {twin.metrics.get('saturation', '?')}): "
+            f"joint angles q, errors e [{lv.units}] and control actions u [{plots.U_UNIT}], "
+            "joint 1 left, joint 2 right, each with the difference log - twin below it (the "
+            "twin interpolated linearly onto the log's sample times, over the time both "
+            f"cover). IAE: log {fmt_num(log.metrics.get('IAE'))}, twin "
+            f"{fmt_num(twin.metrics.get('IAE'))} [{lv.units}·s]."
+        )
+        out.append(FigureOut(fid, first + k, f"{exp.name}: {log.name} against {twin.name}",
+                             caption, [f"{exp.name}/{log.name}", f"{exp.name}/{twin.name}"],
+                             inline_svg(svg, fid)))  # fmt: skip
+    return out
 
 
 # ----------------------------------------------------------------------------- docs
@@ -709,9 +782,11 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
                         )
             sections.append(sec)
         sweep_html = _sweep_html(runs_dir, fig_dir)
-    from scararepro.report import hardware_section
+        from scararepro.report import hardware_section
 
-    hardware_html = Markup(hardware_section.render(runs_dir, ref))  # noqa: S704 - escaped by render
+        hardware_html = Markup(  # noqa: S704 - escaped by render
+            hardware_section.render(runs_dir, ref, fig_dir)
+        )
     modified = [sec["scenario"] for sec in sections
                 if sec["scenario"] is not None and not sec["scenario"].is_paper]  # fmt: skip
 
@@ -730,10 +805,16 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
     number = 14  # after the paper's Figures 2, 4-13
     with matplotlib.rc_context(RC):  # type: ignore[arg-type]
         for e in other:
+            figs: list[FigureOut] = []
             if joint_count(e) > 2:  # an n-joint arm: its own per-joint figures
                 full = load_experiment_results(e.dir, with_series=True)
-                other_figures[e.name] = arm_figures(full, fig_dir, number)
-                number += len(other_figures[e.name])
+                figs = arm_figures(full, fig_dir, number)
+            elif log_twins(e):  # a logged trial beside its simulation twin
+                full = load_experiment_results(e.dir, with_series=True)
+                figs = log_twin_figures(full, fig_dir, number)
+            if figs:
+                other_figures[e.name] = figs
+                number += len(figs)
     docs = model_doc_sections()
     doc_text = model_doc_text()
     if doc_text is not None:  # the link points at a copy beside index.html: works installed

@@ -228,8 +228,51 @@ def load_study(runs_dir: Path) -> pd.DataFrame | None:
     return None
 
 
-def render(runs_dir: Path, ref: dict[str, Any]) -> str:
-    """The hardware study's answer as escaped HTML (a note if the study has not run)."""
+#: File name (under the report's ``figures/``) of the study's figure.
+FIGURE_ID = "hardware-study"
+
+
+def ratio_rows(points: list[Point]) -> list[Any]:
+    """The rows :func:`scararepro.report.plots.fig_hardware_ratios` draws, one a plant."""
+    from scararepro.report.plots import RatioRow
+
+    return [
+        RatioRow(
+            p.label,
+            {s: (c.mean, c.low, c.high) for s, c in (("sat", p.rho_sat), ("tanh", p.rho_tanh))},
+            verdict=p.paper_order is not None,
+        )
+        for p in points
+    ]
+
+
+def figure_html(points: list[Point], paper: tuple[float, float], fig_dir: Path) -> str:
+    """The study's figure (saved as ``figures/hardware-study.{svg,png,pdf}``) as HTML."""
+    from scararepro.report.figures import inline_svg, save_figure
+    from scararepro.report.plots import fig_hardware_ratios
+
+    fig = fig_hardware_ratios(ratio_rows(points), {"sat": paper[0], "tanh": paper[1]})
+    svg = save_figure(fig, fig_dir, FIGURE_ID)
+    caption = (
+        "Hardware study: at each plant (one row, the study's order) the paired IAE ratios "
+        "sat / sin(atan) and tanh / sin(atan) [-], mean over the replicate pairs (marker) "
+        "with its 95 % t-interval (bar); hollow markers: no verdict at that plant (tracking "
+        "lost, or fewer than two pairs); a triangle at the edge: a ratio outside the range, "
+        "which is set by the plants with a verdict, the paper's ratios and 1. Vertical lines: "
+        "the paper's ratios from its Table 2 "
+        f"({paper[0]:.3f} and {paper[1]:.3f}, the packaged transcription) in the saturation's "
+        "colour, and 1 (black). The paper's order holds where the sat bar lies right of 1 and "
+        f"the tanh bar left of it. Files: figures/{FIGURE_ID}.svg, .png, .pdf."
+    )
+    return (
+        f'<figure class="sweep" id="fig-{FIGURE_ID}">{inline_svg(svg, FIGURE_ID)}'
+        f"<figcaption>{escape(caption)}</figcaption></figure>"
+    )
+
+
+def render(runs_dir: Path, ref: dict[str, Any], fig_dir: Path | None = None) -> str:
+    """The hardware study's answer as escaped HTML (a note if the study has not run); with
+    ``fig_dir``, its figure too (:func:`figure_html`)."""
     title = '<h3 id="hardware-study">What makes Table 2 come out as printed? (hardware study)</h3>'
     df = load_study(runs_dir)
     if df is None:
@@ -250,4 +293,5 @@ def render(runs_dir: Path, ref: dict[str, Any]) -> str:
         "intervals measure the noise scatter at that plant, not repetitions of the experiment."
     )
     sents = "".join(f"<p>{escape(x)}</p>" for x in answer(points, paper))
-    return f'{title}<p class="note">{escape(rule)}</p>{sents}{table_html(points)}'
+    fig = figure_html(points, paper, fig_dir) if fig_dir is not None and points else ""
+    return f'{title}<p class="note">{escape(rule)}</p>{sents}{table_html(points)}{fig}'

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -277,9 +278,19 @@ def fig_saturations(
     return fig
 
 
-def fig_tip_path(variants: Sequence[Variant], ax=None) -> Figure:
-    """Figs. 4, 9: Cartesian tip path ``(x, y)`` [m] of each variant and the reference."""
-    fig, (a,) = _axes(ax, 1, 1, (5.5, 5.0))
+def fig_tip_path(variants: Sequence[Variant], ax=None, against: str | None = None) -> Figure:
+    """Figs. 4, 9: Cartesian tip path ``(x, y)`` [m] of each variant and the reference.
+
+    With ``against`` (the name of a variant, the table's ratio reference) a second panel
+    draws, against time, each other variant's tip distance from the reference point
+    ``d = ||p - p_ref||`` [mm] minus that of ``against`` (:func:`difference`): below zero,
+    the variant's tip is nearer the reference than the base's.
+    """
+    base = _base(variants, against)
+    if base is None:
+        fig, (a,) = _axes(ax, 1, 1, (5.5, 5.0))
+    else:
+        fig, (a, d) = _axes(ax, 2, 1, (5.5, 7.2), height_ratios=(3.2, 1.4))
     for v, sty in zip(variants, styles(variants), strict=True):
         s = _stride(len(v.series))
         a.plot(v.col("x")[s], v.col("y")[s], linewidth=1.0, label=v.label, **sty)
@@ -292,16 +303,29 @@ def fig_tip_path(variants: Sequence[Variant], ax=None) -> Figure:
     a.set_aspect("equal", adjustable="datalim")
     a.set_title("Tip path")
     a.grid(True, alpha=0.3)
+    if base is not None:
+        _difference_panel(d, variants, base, tip_distance_mm, f"d - d({base.trial}) [mm]")
+        d.set_title(safe_text(f"Tip distance from the reference, minus {base.trial}'s"))
+        d.set_xlabel("t [s]")
     _legend_below(fig, [a], ncols=2)
     return fig
 
 
-def fig_joint_tracking(variants: Sequence[Variant], ax=None, joints: int = 2) -> Figure:
+def fig_joint_tracking(
+    variants: Sequence[Variant], ax=None, joints: int = 2, against: str | None = None
+) -> Figure:
     """Figs. 5, 10: ``q1``, ``q2`` (solid) per variant and the reference (dashed); one
-    panel per joint (``joints`` of them: an n-joint arm's figure has n)."""
-    fig, axs = _axes(ax, joints, 1, (5.5, 2.5 * joints), sharex=True)
+    panel per joint (``joints`` of them: an n-joint arm's figure has n).
+
+    With ``against`` (a variant's name) one more panel per joint, below them, draws each
+    other variant's ``q_i - q_i`` of ``against`` [units] (:func:`difference`).
+    """
+    base = _base(variants, against)
+    rows = joints if base is None else 2 * joints
+    fig, axs = _axes(ax, rows, 1, (5.5, 2.5 * joints + (1.9 * joints if base else 0)),
+                     sharex=True)  # fmt: skip
     units = variants[0].units if variants else "rad"
-    for j, a in enumerate(axs):
+    for j, a in enumerate(axs[:joints]):
         for v, sty in zip(variants, styles(variants), strict=True):
             t, y = decimate(v.col("t"), v.col(f"q{j + 1}") * v.scale)
             a.plot(t, y, linewidth=1.0, label=v.label, **sty)
@@ -312,29 +336,177 @@ def fig_joint_tracking(variants: Sequence[Variant], ax=None, joints: int = 2) ->
         a.set_ylabel(f"q{j + 1} [{units}]")
         a.set_title(f"Joint q{j + 1}")
         a.grid(True, alpha=0.3)
+    if base is not None:
+        for j, a in enumerate(axs[joints:]):
+            col = f"q{j + 1}"
+
+            def joint(v: Variant, c: str = col) -> np.ndarray:
+                return v.col(c) * v.scale
+
+            _difference_panel(a, variants, base, joint, f"Δq{j + 1} [{units}]")
+            a.set_title(safe_text(f"q{j + 1} minus q{j + 1} of {base.trial}"))
     axs[-1].set_xlabel("t [s]")
     _legend_below(fig, axs[:1], ncols=2)
     return fig
 
 
-def fig_error_norm(variants: Sequence[Variant], ax=None, joints: int = 2) -> Figure:
+def fig_error_norm(
+    variants: Sequence[Variant], ax=None, joints: int = 2, against: str | None = None
+) -> Figure:
     """Figs. 6, 11: the error norm ``||e|| = sqrt(e1^2 + e2^2)`` (``+ ... + en^2`` on an
-    n-joint arm) against time, per variant."""
-    fig, (a,) = _axes(ax, 1, 1, (5.5, 3.8))
+    n-joint arm) against time, per variant.
+
+    With ``against`` (a variant's name, the table's ratio reference) two panels follow:
+    each other variant's ``||e|| - ||e||`` of ``against`` [units], and its running IAE
+    ratio ``IAE(t) / IAE_against(t)`` [-] (:func:`running_iae_ratio`), whose value at the
+    end is the table's IAE ratio; the 2-3 % differences of Table 2 show there.
+    """
+    base = _base(variants, against)
+    if base is None:
+        fig, axs = _axes(ax, 1, 1, (5.5, 3.8))
+    else:
+        fig, axs = _axes(ax, 3, 1, (5.5, 7.6), sharex=True, height_ratios=(2.0, 1.3, 1.3))
+    a = axs[0]
     units = variants[0].units if variants else "rad"
     for v, sty in zip(variants, styles(variants), strict=True):
-        if joints == 2:
-            en = np.hypot(v.col("e1"), v.col("e2")) * v.scale
-        else:
-            en = np.sqrt(sum(v.col(f"e{j}") ** 2 for j in range(1, joints + 1))) * v.scale
-        t, y = decimate(v.col("t"), en)
+        t, y = decimate(v.col("t"), error_norm_of(v, joints))
         a.plot(t, y, linewidth=1.0, label=v.label, **sty)
-    a.set_xlabel("t [s]")
     a.set_ylabel(f"||e|| [{units}]")
     a.set_title("Error norm")
     a.grid(True, alpha=0.3)
-    _legend_below(fig, [a], ncols=2)
+    if base is not None:
+
+        def norm(v: Variant) -> np.ndarray:
+            return error_norm_of(v, joints)
+
+        _difference_panel(axs[1], variants, base, norm, f"Δ||e|| [{units}]")
+        axs[1].set_title(safe_text(f"||e|| minus ||e|| of {base.trial}"))
+        r = axs[2]
+        for v, sty in zip(variants, styles(variants), strict=True):
+            if v is base:
+                continue
+            t, y = running_iae_ratio(v, base, joints)
+            t, y = decimate(t, y)
+            r.plot(t, y, linewidth=1.0, label=v.label, **sty)
+        r.axhline(1.0, **_ZERO_STYLE)
+        r.set_ylabel("IAE(t) ratio [-]")
+        r.set_title(safe_text(f"Running IAE(t) / IAE(t) of {base.trial}"))
+        r.grid(True, alpha=0.3)
+        _robust_ylim(r, [np.asarray(ln.get_ydata(), float) for ln in r.get_lines()[:-1]])
+    axs[-1].set_xlabel("t [s]")
+    _legend_below(fig, axs[:1], ncols=2)
     return fig
+
+
+# ------------------------------------------------------------------ differences to a base
+#: Style of the zero (or one) line of a difference (or ratio) panel.
+_ZERO_STYLE: dict[str, Any] = {"color": "black", "linewidth": 0.8, "linestyle": "-",
+                               "zorder": 1.5}  # fmt: skip
+#: A running ratio is drawn from the first sample at which the base's running IAE exceeds
+#: this fraction of its final value (before, both integrals are ~0 and the ratio is noise).
+RATIO_START_FRACTION = 1e-3
+#: Percentiles [%] of a difference panel's samples that set its y-range (a few samples
+#: of the initial transient would otherwise flatten the rest of the run to a line).
+DIFF_PERCENTILES = (0.5, 99.5)
+
+
+def _base(variants: Sequence[Variant], against: str | None) -> Variant | None:
+    """The variant named ``against`` if it finished and there is another to compare."""
+    if against is None or len(variants) < 2:
+        return None
+    return next((v for v in variants if v.trial == against and v.status == "ok"), None)
+
+
+def error_norm_of(v: Variant, joints: int = 2) -> np.ndarray:
+    """``||e||`` of a variant per sample, in its units."""
+    if joints == 2:
+        return np.hypot(v.col("e1"), v.col("e2")) * v.scale
+    return np.sqrt(sum(v.col(f"e{j}") ** 2 for j in range(1, joints + 1))) * v.scale
+
+
+def tip_distance_mm(v: Variant) -> np.ndarray:
+    """Distance of the tip from the reference point at the same time [mm]."""
+    return 1000.0 * np.hypot(v.col("x") - v.col("x_ref"), v.col("y") - v.col("y_ref"))
+
+
+def difference(
+    v: Variant, base: Variant, f: Callable[[Variant], np.ndarray]
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, f(v)(t) - f(base)(t))`` on ``v``'s samples within ``base``'s time span.
+
+    On one time grid (the trials of one experiment) the samples are subtracted as they
+    are; otherwise ``f(base)`` is interpolated linearly onto ``v``'s times (a log at
+    100 Hz against its 1 kHz twin).
+
+    >>> import pandas as pd
+    >>> a = Variant("a", pd.DataFrame({"t": [0.0, 1.0, 2.0], "q1": [1.0, 2.0, 3.0]}))
+    >>> b = Variant("b", pd.DataFrame({"t": [0.0, 2.0], "q1": [0.0, 2.0]}))
+    >>> difference(a, b, lambda v: v.col("q1"))[1].tolist()
+    [1.0, 1.0, 1.0]
+    """
+    t, tb = v.col("t"), base.col("t")
+    y, yb = f(v), f(base)
+    if len(t) == len(tb) and np.array_equal(t, tb):
+        return t, y - yb
+    keep = (t >= tb[0]) & (t <= tb[-1])
+    return t[keep], y[keep] - np.interp(t[keep], tb, yb)
+
+
+def running_iae_ratio(v: Variant, base: Variant, joints: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, IAE_v(t) / IAE_base(t))`` (:func:`scararepro.core.metrics.running_iae`).
+
+    Drawn from where the base's running IAE first exceeds :data:`RATIO_START_FRACTION` of
+    its final value. On one time grid the last value is the ratio of the two trials' IAE.
+    """
+    from scararepro.core.metrics import running_iae
+
+    cols = [f"e{j}" for j in range(1, joints + 1)]
+
+    def run(x: Variant) -> np.ndarray:
+        return running_iae(x.col("t"), np.column_stack([x.col(c) for c in cols]))
+
+    t, tb = v.col("t"), base.col("t")
+    iv, ib = run(v), run(base)
+    if not (len(t) == len(tb) and np.array_equal(t, tb)):
+        keep = (t >= tb[0]) & (t <= tb[-1])
+        t, iv, ib = t[keep], iv[keep], np.interp(t[keep], tb, ib)
+    start = ib > RATIO_START_FRACTION * (ib[-1] if len(ib) else 0.0)
+    if not np.any(start):
+        return t[:0], iv[:0]
+    k = int(np.argmax(start))
+    return t[k:], iv[k:] / ib[k:]
+
+
+def _robust_ylim(a: Axes, ys: Sequence[np.ndarray]) -> None:
+    """Bound ``a``'s y-range by :data:`DIFF_PERCENTILES` of the drawn samples (and 0/1)."""
+    vals = np.concatenate([np.asarray(y, float) for y in ys]) if ys else np.zeros(0)
+    vals = vals[np.isfinite(vals)]
+    if vals.size == 0:
+        return
+    lo, hi = (float(x) for x in np.percentile(vals, DIFF_PERCENTILES))
+    ref = [ln for ln in a.get_lines() if str(ln.get_label()).startswith("_")]
+    for ln in ref:  # the zero/one line stays in view
+        y0 = float(np.asarray(ln.get_ydata(), float)[0])
+        lo, hi = min(lo, y0), max(hi, y0)
+    pad = 0.08 * (hi - lo) or 0.01 * abs(hi) or 1e-12
+    a.set_ylim(lo - pad, hi + pad)
+
+
+def _difference_panel(
+    a: Axes, variants: Sequence[Variant], base: Variant,
+    f: Callable[[Variant], np.ndarray], ylabel: str,
+) -> None:  # fmt: skip
+    """Each variant other than ``base``: ``f(v) - f(base)`` against time, and a zero line."""
+    for v, sty in zip(variants, styles(variants), strict=True):
+        if v is base:
+            continue
+        t, y = difference(v, base, f)
+        t, y = decimate(t, y)
+        a.plot(t, y, linewidth=1.0, label=v.label, **sty)
+    a.axhline(0.0, **_ZERO_STYLE)
+    a.set_ylabel(ylabel)
+    a.grid(True, alpha=0.3)
+    _robust_ylim(a, [np.asarray(ln.get_ydata(), float) for ln in a.get_lines()[:-1]])
 
 
 def fig_control(variant: Variant, ax=None) -> Figure:
@@ -396,3 +568,139 @@ def hist_tails(variants: Sequence[Variant]) -> list[tuple[str, str, HistRange]]:
     return [
         (v.trial, f"e{j}", hist_range(v.col(f"e{j}") * v.scale)) for v in variants for j in (1, 2)
     ]
+
+
+#: Styles of a logged trial and of its simulation twin in :func:`fig_log_vs_sim` (the twin
+#: takes its variant's colour from the registries; the log is drawn black and dashed).
+LOG_STYLE = {"color": "black", "linestyle": "--"}
+
+
+def fig_log_vs_sim(log: Variant, sim: Variant, ax=None) -> Figure:
+    """A logged trial over its simulation twin: ``q``, ``e`` and ``u`` of both, and each
+    difference ``log - twin``; one column per joint, six rows (q, Δq, e, Δe, u, Δu).
+
+    Angles and errors in the log's units, u in :data:`U_UNIT`. The twin is interpolated
+    linearly onto the log's sample times for the differences (:func:`difference`), over
+    the time both cover.
+    """
+    fig, axs = _axes(ax, 6, 2, (5.5, 10.0), sharex=True)
+    twin_style = styles([sim])[0] if sim.saturation is None else variant_style(sim.saturation)
+    scale = log.scale
+
+    def getter(col: str, k: float):
+        return lambda v: v.col(col) * k
+
+    rows = (
+        ("q", f"[{log.units}]", scale),
+        ("e", f"[{log.units}]", scale),
+        ("u", "[norm.]", 1.0),
+    )
+    for j in range(2):
+        for r, (name, unit, k) in enumerate(rows):
+            col = f"{name}{j + 1}"
+            a, d = axs[2 * (2 * r) + j], axs[2 * (2 * r + 1) + j]
+            for v, sty, lw in ((sim, twin_style, 1.0), (log, LOG_STYLE, 1.0)):
+                t, y = decimate(v.col("t"), v.col(col) * k)
+                a.plot(t, y, linewidth=lw, label=v.label, **sty)
+            a.set_ylabel(f"{col} {unit}")
+            a.set_title(f"{col}")
+            a.grid(True, alpha=0.3)
+            t, y = difference(log, sim, getter(col, k))
+            t, y = decimate(t, y)
+            d.plot(t, y, color="C7", linewidth=1.0, label="log - twin")
+            d.axhline(0.0, **_ZERO_STYLE)
+            d.set_ylabel(f"Δ{col} {unit}")
+            d.set_title(f"{col} log - twin")
+            d.grid(True, alpha=0.3)
+            _robust_ylim(d, [np.asarray(d.get_lines()[0].get_ydata(), float)])
+    axs[-2].set_xlabel("t [s]")
+    axs[-1].set_xlabel("t [s]")
+    _legend_below(fig, [axs[0], axs[2]], ncols=3)
+    return fig
+
+
+@dataclass(frozen=True)
+class RatioRow:
+    """One plant of the hardware study, as :func:`fig_hardware_ratios` draws it.
+
+    Attributes
+    ----------
+    label : the plant (the study point's notes).
+    ratios : per saturation (``sat``, ``tanh``), ``(mean, low, high)`` of its paired IAE
+        ratio to sin(atan) with the interval bounds (NaN bounds: no interval).
+    verdict : the plant gives a verdict (no lost trial, at least two pairs).
+    """
+
+    label: str
+    ratios: Mapping[str, tuple[float, float, float]]
+    verdict: bool = True
+
+
+def hardware_ratio_range(
+    rows: Sequence[RatioRow], paper: Mapping[str, float]
+) -> tuple[float, float]:
+    """The x-range of :func:`fig_hardware_ratios`: every interval and mean of the plants with
+    a verdict, the paper's ratios and 1, padded by 8 %; a plant without a verdict (tracking
+    lost: ratios far from 1) would otherwise squeeze the rest. Markers outside it are drawn
+    as triangles at its edge.
+
+    >>> r = [RatioRow("a", {"sat": (1.02, 1.01, 1.03)}),
+    ...      RatioRow("b", {"sat": (9.0, 8, 10)}, False)]
+    >>> [round(x, 4) for x in hardware_ratio_range(r, {"sat": 1.091})]
+    [0.9927, 1.0983]
+    """
+    vals = [1.0, *paper.values()]
+    for r in rows:
+        if r.verdict:
+            vals += [v for tr in r.ratios.values() for v in tr if np.isfinite(v)]
+    lo, hi = min(vals), max(vals)
+    pad = 0.08 * (hi - lo) or 0.01
+    return lo - pad, hi + pad
+
+
+def fig_hardware_ratios(
+    rows: Sequence[RatioRow], paper: Mapping[str, float], base: str = "sin_atan", ax=None
+) -> Figure:
+    """The hardware study: each plant's paired IAE ratios ``IAE(s) / IAE(base)`` [-] with
+    their intervals, one marker per saturation ``s`` (its registry colour), the paper's
+    ratios as vertical lines of the same colour (``paper``: by saturation) and 1 in black.
+
+    Plants without a verdict (tracking lost, or fewer than two pairs) are drawn hollow.
+    """
+    n = max(1, len(rows))
+    fig, (a,) = _axes(ax, 1, 1, (5.5, 1.8 + 0.24 * n))
+    sats = list(paper)
+    offs = np.linspace(-0.18, 0.18, len(sats)) if len(sats) > 1 else np.zeros(1)
+    y = np.arange(len(rows))[::-1].astype(float)
+    x_lo, x_hi = hardware_ratio_range(rows, paper)
+    for s_name, off in zip(sats, offs, strict=True):
+        sty = variant_style(s_name)
+        for yi, r in zip(y, rows, strict=True):
+            m, lo, hi = r.ratios.get(s_name, (np.nan, np.nan, np.nan))
+            if not np.isfinite(m):
+                continue
+            face = sty["color"] if r.verdict else "white"
+            if m < x_lo or m > x_hi:  # outside the range: a triangle at the edge
+                a.plot([x_lo if m < x_lo else x_hi], [yi + off], linestyle="none",
+                       marker="<" if m < x_lo else ">", markersize=6, color=sty["color"],
+                       markerfacecolor=face, clip_on=False)  # fmt: skip
+                continue
+            if np.isfinite(lo) and np.isfinite(hi):
+                a.plot([max(lo, x_lo), min(hi, x_hi)], [yi + off, yi + off],
+                       color=sty["color"], linewidth=1.4)  # fmt: skip
+            a.plot([m], [yi + off], marker="o", markersize=4.5, linestyle="none",
+                   color=sty["color"], markerfacecolor=face)  # fmt: skip
+        a.axvline(paper[s_name], color=sty["color"], linestyle=sty["linestyle"], linewidth=1.2,
+                  label=safe_text(f"{s_name} / {base}: paper {paper[s_name]:.3f}"))  # fmt: skip
+        a.plot([], [], marker="o", linestyle="-", color=sty["color"],
+               label=safe_text(f"{s_name} / {base}: ours, 95 % interval"))  # fmt: skip
+    a.axvline(1.0, color="black", linewidth=0.8, zorder=1.5)
+    a.set_yticks(y, [safe_text(r.label) for r in rows])
+    a.set_xlim(x_lo, x_hi)
+    a.set_ylim(-0.7, len(rows) - 0.3)
+    a.set_xlabel(f"IAE / IAE({base}) [-]")
+    a.set_ylabel("plant")
+    a.set_title("Hardware study: paired IAE ratios per plant")
+    a.grid(True, axis="x", alpha=0.3)
+    _legend_below(fig, [a], ncols=2)
+    return fig
