@@ -655,8 +655,25 @@ def reproduce_cmd(
         Path | None, typer.Option("--reports", "-r", help="Report folder (default: ROOT/reports).")
     ] = None,
     pdf: Annotated[bool, typer.Option(help="Also render and check report.pdf.")] = True,
+    workers: Annotated[
+        int | None, typer.Option(min=1, help="Processes of the sweeps (default: CPU count).")
+    ] = None,
+    quiet: Annotated[
+        bool,
+        typer.Option(
+            "--quiet",
+            "-q",
+            help="Print only warnings, errors, the overall progress, the report and its check.",
+        ),
+    ] = False,
+    as_json: Json = False,
 ) -> None:
-    """Run both paper experiments and every study of ROOT/configs, then the report and its check."""
+    """Run both paper experiments and every study of ROOT/configs, then the report and its check.
+
+    Progress goes to stderr: each experiment's and study's, and a line on all of them
+    (trials done, the share of the samples, elapsed time and an estimate of the time left)
+    every 30 s and after each experiment and study.
+    """
     from scararepro.cli.reproduce import ReproduceError, reproduce
     from scararepro.config import ConfigError
     from scararepro.report.build import PdfUnavailable
@@ -665,7 +682,10 @@ def reproduce_cmd(
     from scararepro.results.storage import ResultsError
 
     try:
-        code = reproduce(root, out or root / "runs", reports or root / "reports", pdf=pdf)
+        code = reproduce(
+            root, out or root / "runs", reports or root / "reports", pdf=pdf,
+            workers=workers, quiet=quiet, as_json=as_json,
+        )  # fmt: skip
     except (ReproduceError, ConfigError, ResultsError, PreRunError, LogError) as exc:
         # LogError: a log trial in a paper config, refused before its experiment writes anything
         fail(str(exc))

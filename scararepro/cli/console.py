@@ -11,6 +11,7 @@ import json
 import math
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -26,9 +27,24 @@ from scararepro.sweeps.spec import Sweep, SweepTrial, replicates_are_identical
 
 #: exit code of a sweep whose Dask cluster failed (docs/cli.md); what finished is kept
 EXIT_CLUSTER = 3
+#: Seconds between two plain progress lines when stderr is not a terminal.
+PLAIN_PROGRESS_S = 10.0
 RESUME_HINT = "run the same command again to resume"
 
 _COLUMNS = ("trial", "status", "IAE", "ITAE", "max|e1|", "max|e2|", "chatter u1", "")
+
+
+def clock(seconds: float) -> str:
+    """``h:mm:ss`` of a duration (``--:--`` when not finite).
+
+    >>> clock(3725.4), clock(59.6), clock(float("inf"))
+    ('1:02:05', '0:01:00', '--:--')
+    """
+    if not math.isfinite(seconds) or seconds < 0:
+        return "--:--"
+    m, sec = divmod(int(round(seconds)), 60)
+    h, m = divmod(m, 60)
+    return f"{h}:{m:02d}:{sec:02d}"
 
 
 def _status(m: dict) -> str:
@@ -131,11 +147,13 @@ def run_with_console(
     exp: Experiment, out: Path, *, resume: bool, profile: bool, t_import: float,
     engine: str = "auto", only: list[str] | None = None, as_json: bool = False,
     quiet: bool = False, verbose: bool = False, logs: dict | None = None,
+    on_trial: Callable[[TrialOutcome], None] | None = None,
 ) -> int:  # fmt: skip
     """Run ``exp`` with progress on stderr and a summary on stdout; return the exit code.
 
     ``logs``: logged trials already read and validated, by name (see
-    :func:`scararepro.results.runner.run_experiment`).
+    :func:`scararepro.results.runner.run_experiment`). ``on_trial(outcome)`` is called after
+    each trial (``scararepro reproduce``'s overall progress and ``--json``).
     """
     console = Console(stderr=True, soft_wrap=True)  # a message is one line, never wrapped
     n = len(exp.trials) if only is None else len(only)
@@ -155,6 +173,8 @@ def run_with_console(
             say(f"    {o.name}: {how}" + (f"; {secs}" if secs else ""))
         if o.note:
             console.print(f"note: {exp.folder}/{o.name}: {o.note}", markup=False, highlight=False)
+        if on_trial is not None:
+            on_trial(o)
 
     try:
         outcomes = run_experiment(
@@ -233,11 +253,15 @@ def run_with_progress(
     show: bool = True,
     quiet: bool = False,
     verbose: bool = False,
+    on_trial: Callable[[SweepTrial, dict, bool], None] | None = None,
 ) -> tuple[SweepSummary | None, int]:
     """Run ``sw`` with a rich progress bar on stderr and a summary on stdout.
 
     ``quiet`` prints only warnings and errors (no table, no summary line); ``verbose`` adds
-    one line per finished trial. In a pipe, the summary table is plain text.
+    one line per finished trial. In a pipe, the summary table is plain text. When stderr is
+    not a terminal (a log file, CI) the bar is replaced by a plain line every
+    :data:`PLAIN_PROGRESS_S` seconds and at the end, never cut to a width. ``on_trial(trial,
+    row, skipped)`` is called after each trial (``scararepro reproduce``'s overall progress).
 
     Returns ``(summary, exit code)``: 0 if every trial is ok or diverged, 1 if some trial
     raised (status ``error``; it is retried on rerun), 130 on Ctrl-C and
@@ -262,14 +286,29 @@ def run_with_progress(
             "that nothing uses (no plant.noise, no MLP seed key): they will be identical",
             markup=False, highlight=False,
         )  # fmt: skip
+    plain = show and not err.is_terminal  # a pipe or a file: plain lines, not a bar
     progress = Progress(
         TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
         TaskProgressColumn(), TextColumn("{task.fields[rate]}"), TimeElapsedColumn(),
         TextColumn("ETA"), TimeRemainingColumn(),
         TextColumn("diverged {task.fields[diverged]}  error {task.fields[errors]}"),
-        console=err, disable=not show, transient=False,
+        console=err, disable=not show or plain, transient=False,
     )  # fmt: skip
-    state = {"diverged": 0, "errors": 0, "ran": 0, "done": 0, "t0": time.perf_counter()}
+    state = {"diverged": 0, "errors": 0, "ran": 0, "done": 0, "t0": time.perf_counter(),
+             "n": 0, "shown": time.perf_counter()}  # fmt: skip
+
+    def plain_line() -> None:
+        dt = time.perf_counter() - state["t0"]
+        left = len(sw.trials) - state["n"]
+        eta = f", about {clock(left * dt / state['ran'])} left" if state["ran"] else ""
+        print(
+            f"{sw.name}: {state['n']}/{len(sw.trials)} trials "
+            f"({100 * state['n'] / max(1, len(sw.trials)):.0f} %), {clock(dt)} elapsed{eta}; "
+            f"diverged {state['diverged']}, error {state['errors']}",
+            file=sys.stderr, flush=True,
+        )  # fmt: skip
+        state["shown"] = time.perf_counter()
+
     task = progress.add_task(sw.name, total=len(sw.trials), rate="", diverged=0, errors=0)
 
     notes: list[str] = []
@@ -300,6 +339,11 @@ def run_with_progress(
         progress.update(
             task, advance=1, rate=rate, diverged=state["diverged"], errors=state["errors"]
         )
+        state["n"] += 1
+        if plain and time.perf_counter() - state["shown"] >= PLAIN_PROGRESS_S:
+            plain_line()
+        if on_trial is not None:
+            on_trial(st, row, skipped)
 
     try:
         try:  # the bar starts once the plan is made (a refused sweep prints only its error)
@@ -309,6 +353,8 @@ def run_with_progress(
             )  # fmt: skip
         finally:
             progress.stop()
+            if plain and state["n"]:
+                plain_line()
     except KeyboardInterrupt:
         err.print("interrupted: finished trials are kept in sweep.parquet; run again to resume")
         return None, 130

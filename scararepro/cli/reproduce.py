@@ -14,10 +14,14 @@ True
 
 from __future__ import annotations
 
+import contextlib
+import json
+import math
 import sys
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from scararepro.packaged import INIT_FOLDERS, packaged, packaged_files
 
@@ -132,8 +136,89 @@ def make_plan(root: Path) -> Plan:
     return Plan(exps, sweeps, studies)
 
 
-def run_plan(plan: Plan, runs: Path) -> int:
-    """Run the experiments, then the sweeps (both resume); return the first non-zero code."""
+def trial_steps(cfg: Any) -> float:
+    """The cost weight of one trial for the time estimate: its samples ``T / Ts`` (the loop's
+    time is proportional to them); 0 for a logged trial, which is only read."""
+    if getattr(cfg, "source", "sim") == "log":
+        return 0.0
+    return float(cfg.timing.T) / float(cfg.timing.Ts)
+
+
+@dataclass
+class Overall:
+    """Progress over every trial of a reproduction, with a time estimate.
+
+    The estimate weighs each trial by its samples (:func:`trial_steps`): the time taken so
+    far per sample of the trials that ran (not the stored ones, which a rerun skips) times
+    the samples still to go. It assumes that every trial left will run.
+    """
+
+    trials: int
+    steps: float
+    done: int = 0
+    done_steps: float = 0.0
+    ran_steps: float = 0.0
+    t0: float = field(default_factory=time.perf_counter)
+    shown: float = field(default_factory=time.perf_counter)
+
+    @classmethod
+    def of(cls, plan: Plan) -> Overall:
+        cfgs = [c for e in plan.experiments for c in e.trials]
+        cfgs += [t.config for sw in plan.sweeps for t in sw.trials]
+        return cls(len(cfgs), sum(trial_steps(c) for c in cfgs))
+
+    def add(self, cfg: Any, skipped: bool) -> None:
+        w = trial_steps(cfg)
+        self.done += 1
+        self.done_steps += w
+        if not skipped:
+            self.ran_steps += w
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.t0
+
+    def remaining_s(self) -> float:
+        """Estimated seconds left (inf before the first trial that ran)."""
+        if self.ran_steps <= 0:
+            return float("inf")
+        return max(0.0, self.steps - self.done_steps) * self.elapsed() / self.ran_steps
+
+    def line(self, where: str) -> str:
+        from scararepro.cli.console import clock
+
+        pct = 100.0 * self.done_steps / self.steps if self.steps else 100.0
+        left = self.remaining_s()
+        eta = f", about {clock(left)} left" if math.isfinite(left) else ""
+        return (
+            f"reproduce: {self.done}/{self.trials} trials, {pct:.0f} % of the samples, "
+            f"{clock(self.elapsed())} elapsed{eta} ({where})"
+        )
+
+
+#: Seconds between two overall progress lines of ``reproduce`` (and one per experiment
+#: and study).
+OVERALL_EVERY_S = 30.0
+
+
+def _du(path: Path) -> int:
+    """Bytes of the files under ``path`` (0 when absent)."""
+    p = Path(path)
+    if not p.exists():
+        return 0
+    return sum(f.stat().st_size for f in p.rglob("*") if f.is_file() and not f.is_symlink())
+
+
+def run_plan(
+    plan: Plan, runs: Path, *, workers: int | None = None, quiet: bool = False,
+    summary: dict[str, Any] | None = None,
+) -> int:  # fmt: skip
+    """Run the experiments, then the sweeps (both resume); return the first non-zero code.
+
+    ``workers``: processes of the sweeps' local pool (default: one per core). ``quiet``:
+    only warnings, errors and the overall progress lines. ``summary``: filled with what ran
+    (the ``--json`` document's ``experiments`` and ``studies``); nothing is printed on stdout
+    when it is given.
+    """
     from scararepro.cli.console import run_with_console, run_with_progress
     from scararepro.results.logs import read_trial_log
     from scararepro.sweeps.executors import make_executor
@@ -147,19 +232,71 @@ def run_plan(plan: Plan, runs: Path) -> int:
         for data in given.values():
             for w in data.warnings:
                 print(f"warning: {w}", file=sys.stderr, flush=True)
+    silent = quiet or summary is not None
+    overall = Overall.of(plan)
+
+    def tell(where: str, force: bool = False) -> None:
+        if force or time.perf_counter() - overall.shown >= OVERALL_EVERY_S:
+            print(overall.line(where), file=sys.stderr, flush=True)
+            overall.shown = time.perf_counter()
+
+    exps_out: list[dict[str, Any]] = []
     for exp, given in zip(plan.experiments, logs, strict=True):
-        code = run_with_console(exp, runs, resume=True, profile=False, t_import=0.0, logs=given)
+        cfgs = {c.name: c for c in exp.trials}
+        counts: dict[str, int] = {}
+        stored = [0]
+
+        def on_trial(o, cfgs=cfgs, counts=counts, stored=stored, name=exp.folder) -> None:
+            overall.add(cfgs[o.name], o.skipped)
+            st = str(o.metrics.get("status"))
+            counts[st] = counts.get(st, 0) + 1
+            stored[0] += bool(o.skipped)
+            tell(name)
+
+        code = run_with_console(
+            exp, runs, resume=True, profile=False, t_import=0.0, logs=given,
+            quiet=silent, on_trial=on_trial,
+        )  # fmt: skip
+        exps_out.append({"experiment": exp.name, "results": str(Path(runs) / exp.folder),
+                         "trials": len(exp.trials), "stored": stored[0], "counts": counts,
+                         "exit_code": code})  # fmt: skip
+        tell(f"{exp.folder} done", force=True)
         if code:
-            return code
+            return _fill(summary, exps_out, [], code)
+    studies_out: list[dict[str, Any]] = []
     for path, sw in zip(plan.study_files, plan.sweeps, strict=True):
-        print(f"== {path}", file=sys.stderr, flush=True)
-        _, code = run_with_progress(sw, runs, executor=make_executor("local"), resume=True)
+        if not silent:
+            print(f"== {path}", file=sys.stderr, flush=True)
+
+        def on_result(st, row, skipped, name=sw.name) -> None:
+            overall.add(st.config, skipped)
+            tell(name)
+
+        done, code = run_with_progress(
+            sw, runs, executor=make_executor("local", workers=workers), resume=True,
+            quiet=silent, on_trial=on_result,
+        )  # fmt: skip
+        item: dict[str, Any] = {"study": str(path), "exit_code": code}
+        if done is not None:
+            item.update(done.as_json())
+        studies_out.append(item)
+        tell(f"{sw.name} done", force=True)
         if code:
-            return code
-    return 0
+            return _fill(summary, exps_out, studies_out, code)
+    return _fill(summary, exps_out, studies_out, 0)
 
 
-def reproduce(root: Path, runs: Path, reports: Path, pdf: bool = True) -> int:
+def _fill(summary: dict[str, Any] | None, exps: list, studies: list, code: int) -> int:
+    if summary is not None:
+        summary["experiments"] = exps
+        summary["studies"] = studies
+    return code
+
+
+def reproduce(
+    root: Path, runs: Path, reports: Path, pdf: bool = True, *, workers: int | None = None,
+    quiet: bool = False, as_json: bool = False,
+) -> int:  # fmt: skip
     """Run everything ``make reproduce`` runs from ``root``'s configs; return the exit code.
 
     Parameters
@@ -171,6 +308,13 @@ def reproduce(root: Path, runs: Path, reports: Path, pdf: bool = True) -> int:
         The results folder and the report folder.
     pdf : bool
         Also render and check ``report.pdf``.
+    workers : int, optional
+        Processes of the sweeps' local pool (default: one per core).
+    quiet : bool
+        Only warnings, errors, the overall progress lines and the report's path.
+    as_json : bool
+        Print one JSON document on stdout at the end (:func:`summary_document`) and nothing
+        else there; progress stays on stderr.
 
     Returns
     -------
@@ -186,10 +330,46 @@ def reproduce(root: Path, runs: Path, reports: Path, pdf: bool = True) -> int:
     from scararepro.report import check as check_report
     from scararepro.report.build import build_report
 
+    t0 = time.perf_counter()
     plan = make_plan(root)
-    code = run_plan(plan, runs)
-    if code:
-        return code
-    index = build_report(runs, reports, pdf=pdf)
-    print(f"report written to {index}", flush=True)
-    return check_report.main([str(reports)] + ([] if pdf else ["--no-pdf"]))
+    summary: dict[str, Any] | None = {} if as_json else None
+    code = run_plan(plan, runs, workers=workers, quiet=quiet, summary=summary)
+    index = None
+    check = None
+    if not code:
+        index = build_report(runs, reports, pdf=pdf)
+        if not as_json:
+            print(f"report written to {index}", flush=True)
+        args = [str(reports)] + ([] if pdf else ["--no-pdf"])
+        if as_json:  # the check's lines go to stderr; stdout holds only the document
+            with contextlib.redirect_stdout(sys.stderr):
+                check = check_report.main(args)
+        else:
+            check = check_report.main(args)
+        code = check
+    if summary is not None:
+        doc = summary_document(summary, runs, reports, index, check, code,
+                               time.perf_counter() - t0)  # fmt: skip
+        print(json.dumps(doc, indent=2, allow_nan=False), flush=True)
+    return code
+
+
+def summary_document(
+    summary: dict[str, Any], runs: Path, reports: Path, index: Path | None,
+    check: int | None, code: int, wall_s: float,
+) -> dict[str, Any]:  # fmt: skip
+    """The ``reproduce --json`` document: what ran per experiment and study, the report,
+    the check's exit code, the wall time [s] and the disk use [bytes] of both folders."""
+    return {
+        "results": str(runs),
+        "reports": str(reports),
+        "experiments": summary.get("experiments", []),
+        "studies": summary.get("studies", []),
+        "trials": sum(e["trials"] for e in summary.get("experiments", []))
+        + sum(int(s.get("total", 0)) for s in summary.get("studies", [])),
+        "report": None if index is None else str(index),
+        "check_exit_code": check,
+        "exit_code": code,
+        "wall_s": round(wall_s, 3),
+        "disk_bytes": {"results": _du(runs), "reports": _du(reports)},
+    }
