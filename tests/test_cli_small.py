@@ -50,3 +50,22 @@ def test_a_figure_not_stored_is_na():
 
     assert _num(None, 3, "%") == "n/a" and _num(float("nan"), 3, "deg") == "n/a"
     assert _num(2.8647, 3, "deg") == "2.86 deg"
+
+
+def test_an_empty_chatter_window_is_na_in_the_cli_and_the_report(cli, tmp_path):
+    """T = chatter_skip (1 s): the window holds only the last sample. The CLI line says n/a
+    (it said 1.56e-13 %), metrics.json stores null, the report's metrics table n/a."""
+    import json
+
+    from scararepro.report.build import build_report
+
+    res = cli("run", EXP2, "--set", "timing.T=1.0", "-t", "sat", "--tag", "short",
+              "--out", tmp_path / "runs")  # fmt: skip
+    assert res.exit_code == 0, res.stderr
+    (line,) = [x for x in res.stdout.splitlines() if x.startswith("sat:")]
+    assert line.endswith("chatter u1 n/a"), line
+    m = json.loads((tmp_path / "runs/exp2-saturations@short/sat/metrics.json").read_text())
+    assert m["chatter_pct_u1"] is None and m["IAE"] > 0
+    page = build_report(tmp_path / "runs", tmp_path / "rep", pdf=False).read_text()
+    row = re.search(r"<tr[^>]*>\s*<td>sat</td>.*?</tr>", page, flags=re.S)
+    assert row and row.group(0).count(">n/a<") == 2, row  # chatter u1 and u2

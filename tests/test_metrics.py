@@ -308,3 +308,16 @@ def test_the_metrics_schema_version_names_this_set_of_keys():
     keys = {"IAE", "ITAE", "duration", "e_norm_max", "e_norm_mean", "u_sq_integral",
             "ITAE_over_IAE"} | {k.format(i) for k in per_joint for i in (1, 2)}  # fmt: skip
     assert (metrics.METRICS_SCHEMA, set(metrics.compute(t, e, u))) == (1, keys)
+
+
+def test_a_window_of_one_sample_is_not_a_number():
+    """T = chatter_skip (issue 25.7): only the last sample is in the window, where the centred
+    average is the sample itself; the index is NaN, not round-off. One sample more: a number."""
+    t = np.linspace(0.0, 1.0, 1001)
+    u = np.stack([np.sin(40 * t) + 0.3 * np.sign(np.sin(900 * t)), np.cos(t)], axis=1)
+    e = np.zeros_like(u)
+    out = metrics.compute(t, e, u, units="rad", chatter_skip=1.0)
+    assert np.isnan(out["chatter_pct_u1"]) and np.isnan(out["chatter_pct_u2"])
+    assert np.isfinite(out["IAE"])  # the rest is unchanged
+    out = metrics.compute(t, e, u, units="rad", chatter_skip=0.998)
+    assert np.isfinite(out["chatter_pct_u1"]) and out["chatter_pct_u1"] > 0

@@ -346,3 +346,24 @@ def test_cli_sweep_runs_and_prints_summary(tmp_path, cli):
     assert r.exit_code == 0, r.stderr
     assert "tiny-sweep" in r.stdout and "ok 2" in r.stderr
     assert (tmp_path / "runs" / "tiny-sweep" / SWEEP_TABLE).is_file()
+
+
+def test_build_table_keeps_metric_columns_float_when_every_value_is_missing():
+    """Issue 25.7: every chattering window empty (stored as null) is a float NaN column, so
+    comparisons and means work on it; a text column stays text."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from scararepro.sweeps.run import build_table
+
+    sw = SimpleNamespace(swept_keys=[], spec=SimpleNamespace(drawn_keys=[]))
+    rows = {i: {"trial_index": i, "status": "ok", "reason": None, "IAE": 1.0 + i,
+                "chatter_pct_u1": None, "chatter_pct_u2": None if i else 3.0}
+            for i in range(3)}  # fmt: skip
+    df = build_table(sw, rows)
+    assert df["chatter_pct_u1"].dtype == float and df["chatter_pct_u1"].isna().all()
+    assert df["chatter_pct_u2"].dtype == float and df["chatter_pct_u2"].iloc[0] == 3.0
+    assert bool((df["chatter_pct_u1"] > 1.0).any()) is False  # NaN-safe: no TypeError
+    assert df["reason"].dtype == object  # not a metric
+    assert np.isnan(df["chatter_pct_u2"].iloc[1])

@@ -130,6 +130,9 @@ def compute(
     keep = t >= t[0] + chatter_skip
     if not np.any(keep):
         keep = np.ones_like(t, dtype=bool)
+    # a window of one sample (T = chatter_skip: only the last one) has no extent; there the
+    # centred average is the sample itself and the index would be round-off: not a number
+    empty_window = len(t) > 1 and int(np.count_nonzero(keep)) == 1
     for j in range(e.shape[1]):  # per joint: 2 on the SR-800, n on a described arm
         i = j + 1
         out[f"IAE_{i}"] = _trapz(np.abs(e[:, j]), t)
@@ -141,7 +144,9 @@ def compute(
         out[f"tv_u{i}_per_s"] = float(np.abs(np.diff(u[:, j])).sum() / dur) if dur > 0 else 0.0
         umax = out[f"u{i}_max_abs"]
         amp = float(np.percentile(np.abs(hf[keep, j]), 99.0))
-        out[f"chatter_pct_u{i}"] = 100.0 * amp / umax if umax else 0.0
+        out[f"chatter_pct_u{i}"] = (
+            float("nan") if empty_window else (100.0 * amp / umax if umax else 0.0)
+        )
     return out
 
 

@@ -352,8 +352,22 @@ def metrics_table(exp: ExperimentData) -> tuple[list[str], list[list[str]]]:
     rows = []
     for t in exp.trials:
         rows.append([t.name, t.source, status_text(t.metrics)]
-                    + [fmt_num(t.metrics.get(k)) for k in keys])  # fmt: skip
+                    + [_metric_cell(k, t.metrics.get(k)) for k in keys])  # fmt: skip
     return heads, rows
+
+
+def _metric_cell(key: str, v: Any) -> str:
+    """A metrics-table cell: ``n/a`` for a number not stored or not finite (a chattering
+    window of one sample, docs/model.md "Metrics").
+
+    >>> _metric_cell("chatter_pct_u1", None), _metric_cell("IAE", 2.5), _metric_cell("units", "deg")
+    ('n/a', '2.5', 'deg')
+    """
+    if key in ("controller", "saturation", "units"):
+        return fmt_num(v)
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "n/a"
+    return fmt_num(v)
 
 
 # ----------------------------------------------------------------------------- figures

@@ -15,8 +15,10 @@ trials are retried. One writer holds a sweep folder at a time (the folder lock).
 
 from __future__ import annotations
 
+import functools
 import json
 import math
+import re
 import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -119,6 +121,27 @@ def table_row(st: SweepTrial, metrics: Mapping[str, Any]) -> dict[str, Any]:
     return row
 
 
+@functools.cache
+def _metric_patterns() -> frozenset[str]:
+    """The names of :func:`scararepro.core.metrics.compute`'s numbers, joints as ``#``."""
+    import numpy as np
+
+    from scararepro.core.metrics import compute
+
+    z = np.zeros((2, 2))
+    return frozenset(re.sub(r"\d+", "#", k) for k in compute(np.array([0.0, 1.0]), z, z))
+
+
+def _is_metric(column: str) -> bool:
+    """Whether ``column`` is one of :func:`scararepro.core.metrics.compute`'s numbers (any
+    joint) or ``diverged_at``: a float column even when every row holds no value (null).
+
+    >>> _is_metric("chatter_pct_u7"), _is_metric("diverged_at"), _is_metric("reason")
+    (True, True, False)
+    """
+    return column == "diverged_at" or re.sub(r"\d+", "#", column) in _metric_patterns()
+
+
 def build_table(sw: Sweep, rows: Mapping[int, Mapping[str, Any]]):
     """The tidy DataFrame of ``rows`` (by trial index), columns in a fixed order."""
     import pandas as pd
@@ -132,7 +155,9 @@ def build_table(sw: Sweep, rows: Mapping[int, Mapping[str, Any]]):
     for c in df.columns:
         if df[c].dtype == object:
             vals = [v for v in df[c] if v is not None]
-            if vals and not all(isinstance(v, str) for v in vals):
+            if not vals and _is_metric(c):  # e.g. every chattering window empty: NaN, float
+                df[c] = df[c].astype(float)
+            elif vals and not all(isinstance(v, str) for v in vals):
                 if all(isinstance(v, int | float) and not isinstance(v, bool) for v in vals):
                     df[c] = df[c].astype(float)
                 elif not all(isinstance(v, bool) for v in vals):
