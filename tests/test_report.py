@@ -519,3 +519,52 @@ def test_summary_lists_every_claim_with_a_verdict(built):
     claims_sec = html[html.index('id="claims"') :]
     assert "Depends on:" in claims_sec and "Registration:" in claims_sec
     assert "changed 2 times since" in claims_sec  # robustness-payload's declared changes
+
+
+def test_header_names_the_packaged_paper_values_by_digest_not_path(built, monkeypatch, tmp_path):
+    """Issue 25.7: "paper values from packaged copy ..., sha256 ..." (the digest of the file
+    read), never the absolute path of the installed package; another copy is named."""
+    import hashlib
+
+    from scararepro.report.reference import ENV_VAR, load_reference, packaged_path, source_text
+
+    page = (built / "index.html").read_text(encoding="utf-8")
+    digest = hashlib.sha256(packaged_path().read_bytes()).hexdigest()
+    head = page[page.index("paper values from") :][:300]
+    assert f"packaged copy (scararepro/data/reference-values.yaml), sha256 {digest[:12]}" in head
+    assert str(packaged_path()) not in page
+    other = tmp_path / "mine.yaml"
+    other.write_bytes(packaged_path().read_bytes() + b"\n# my copy\n")
+    monkeypatch.setenv(ENV_VAR, str(other))
+    ref = load_reference()
+    want = hashlib.sha256(other.read_bytes()).hexdigest()[:12]
+    assert source_text(ref) == f"{other} (${ENV_VAR}), sha256 {want}…"
+
+
+def test_constant_columns_go_to_the_caption_and_the_ratio_sits_by_its_metric(built, doc):
+    """Issue 25.7: Table 2's controller, source, units, T and Ts are one value each: named in
+    the caption, not repeated per row; saturation differs and stays; the CSV keeps all."""
+    heads = doc.tables["table2"][0]
+    for gone in ("controller", "source", "error units", "T [s]", "Ts [s]"):
+        assert gone not in heads, heads
+    assert "saturation" in heads and "status" in heads
+    i = heads.index("IAE (ours)")
+    assert heads[i : i + 4] == ["IAE (ours)", "IAE (paper)", "IAE / ref (ours)",
+                                "IAE / ref (paper)"]  # fmt: skip
+    page = (built / "index.html").read_text(encoding="utf-8")
+    cap = page[page.index('<figure class="table" id="table2"') :]
+    cap = cap[: cap.index("</figcaption>")]
+    assert "The same in every row (columns of the CSV): source sim, controller grnn" in cap
+    assert "T [s] 1," in cap
+    csv_head = (built / "tables" / "table2.csv").read_text().splitlines()[0].split(",")
+    assert {"controller", "source", "units", "T", "Ts"} <= set(csv_head)
+
+
+def test_a_column_that_varies_is_kept():
+    rows = [{"trial": "a", "status": "ok", "controller": "smc", "T": 1.0},
+            {"trial": "b", "status": "ok", "controller": "grnn", "T": 1.0},
+            {"trial": "c", "status": "not run"}]  # fmt: skip
+    tab = report.TableData("table1", "t", "a", rows)
+    assert "controller" in tab.headers() and "T [s]" not in tab.headers()
+    assert tab.constant() == {"T": 1.0} and len(tab.cells(rows[0])) == len(tab.headers())
+    assert tab.numeric()[tab.headers().index("IAE (ours)")] is True

@@ -17,6 +17,7 @@ True
 
 from __future__ import annotations
 
+import hashlib
 import os
 from collections.abc import Mapping
 from importlib import resources
@@ -103,7 +104,8 @@ def load_reference(path: Path | Traversable | None = None) -> dict[str, Any]:
         )
         raise ReferenceValuesError(f"{path}: paper reference values missing ({why})")
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        raw = path.read_bytes()
+        data = yaml.safe_load(raw.decode("utf-8"))
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise ReferenceValuesError(f"{path}: cannot read as YAML ({first})") from None
@@ -125,7 +127,24 @@ def load_reference(path: Path | Traversable | None = None) -> dict[str, Any]:
         if not (isinstance(claim, dict) and isinstance(claim.get("id"), str)):
             raise ReferenceValuesError(f"{path}: claims[{i}]: expected a mapping with an 'id'")
     data["_path"] = str(path)
+    data["_sha256"] = hashlib.sha256(raw).hexdigest()
+    data["_packaged"] = str(path) == str(packaged_path())
     return data
+
+
+def source_text(ref: Mapping[str, Any]) -> str:
+    """Where the paper's values came from, as the report's header says it: ``packaged copy,
+    sha256 ...`` (no path of the reader's machine), or the file ``$SCARAREPRO_REFERENCE``
+    named, with its sha256.
+
+    >>> source_text({"_path": "/x/reference-values.yaml", "_sha256": "ab" * 32, "_packaged": True})
+    'packaged copy (scararepro/data/reference-values.yaml), sha256 abababababab…'
+    """
+    digest = str(ref.get("_sha256", ""))
+    short = f"sha256 {digest[:12]}…" if digest else "sha256 unknown"
+    if ref.get("_packaged"):
+        return f"packaged copy (scararepro/data/reference-values.yaml), {short}"
+    return f"{ref.get('_path', '?')} (${ENV_VAR}), {short}"
 
 
 def reference_row(ref: Mapping[str, Any], table: str, row: str) -> dict[str, float] | None:
