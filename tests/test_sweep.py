@@ -367,3 +367,22 @@ def test_build_table_keeps_metric_columns_float_when_every_value_is_missing():
     assert bool((df["chatter_pct_u1"] > 1.0).any()) is False  # NaN-safe: no TypeError
     assert df["reason"].dtype == object  # not a metric
     assert np.isnan(df["chatter_pct_u2"].iloc[1])
+
+
+def test_summary_rows_come_in_the_studys_order_not_as_strings():
+    """Issue 25.7: the hardware study's labels 'elastic K 300, 1000, 10000' as listed, where a
+    string sort gave 1000, 10000, 300; a grid's values in the order the spec writes them."""
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    from scararepro.sweeps import summaries as sm
+
+    labels = ["elastic K 300", "elastic K 1000", "elastic K 10000"]
+    rows = [{"variant": "grnn", "notes": lab, "status": "ok", "IAE": 1.0 + i, "seed": s}
+            for i, lab in enumerate(labels) for s in range(2)]  # fmt: skip
+    spec = SimpleNamespace(grid={}, zip={"notes": labels}, random=None, replicates=2,
+                           drawn_keys=[])  # fmt: skip
+    df = pd.DataFrame(rows)
+    got = [r.group[1] for r in sm.summary_rows(df, spec, lost=[False] * len(df))]
+    assert got == labels and sorted(labels) != labels  # a string sort would differ

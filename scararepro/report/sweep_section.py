@@ -535,7 +535,7 @@ def _weight_drift(df: pd.DataFrame, labels: Sequence[str], swept: Sequence[str],
     keys = [*labels, *[k for k in swept if k.startswith("faults.") and k not in labels]]
     d = df.assign(__lost__=lost)
     rows = []
-    for lab, g in d.groupby(keys, sort=True):
+    for lab, g in d.groupby(keys, sort=False):  # the study's order
         ok = g[(g["status"] == "ok") & ~g["__lost__"]]
         rows.append([
             _label(lab), str(len(g)), str(int(g["__lost__"].sum())),

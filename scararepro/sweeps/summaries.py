@@ -142,12 +142,14 @@ class SummaryRow:
 def summary_rows(df: Any, spec: SweepSpec, lost: np.ndarray | None = None,
                  keys: Sequence[str] | None = None) -> list[SummaryRow]:  # fmt: skip
     """Per group of ``keys`` (default :func:`group_keys`): counts, and the mean IAE of the
-    kept trials with its bootstrap interval and the median."""
+    kept trials with its bootstrap interval and the median. Groups come in the order the
+    study lists them (first appearance in the table, which is in trial order), not sorted
+    as strings (``elastic K 300`` before ``elastic K 1000``)."""
     mask = lost_mask(df, spec) if lost is None else np.asarray(lost, dtype=bool)
     keys = list(keys) if keys is not None else group_keys(spec, df)
     d = df.assign(__lost__=mask)
     out = []
-    for key, g in d.groupby(keys, sort=True, dropna=False):
+    for key, g in d.groupby(keys, sort=False, dropna=False):
         key = key if isinstance(key, tuple) else (key,)
         keep = (g["status"] == "ok") & ~g["__lost__"]
         v = g.loc[keep, "IAE"].to_numpy(float)
