@@ -6,6 +6,7 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 import yaml
@@ -52,7 +53,7 @@ def test_export_then_ingest_gives_identical_metrics(sim_run, tmp_path, fmt):
         a = json.loads((sim_run / k / "metrics.json").read_text())
         b = json.loads((tmp_path / "runs" / "ingest" / k / "metrics.json").read_text())
         assert b["log"]["derived"] == [], "dq columns are exported: nothing is re-derived"
-        # %.17g round-trips float64 exactly and e = q - q_ref is the same subtraction, so
+        # repr round-trips float64 exactly and e = q - q_ref is the same subtraction, so
         # the metrics agree to the last bit; 1e-12 is the brief's bound
         for key in ("IAE", "ITAE"):
             assert math.isclose(a[key], b[key], rel_tol=1e-12, abs_tol=0), (k, key)
@@ -129,3 +130,20 @@ def test_noisy_trial_export_warns(tmp_path):
     b = json.loads((tmp_path / "runs" / "ingested" / "n" / "metrics.json").read_text())
     for key in ("IAE", "ITAE", "rms_e1", "max_abs_e2"):
         assert math.isclose(a[key], b[key], rel_tol=1e-12), key  # a few ulps of q_ref
+
+
+def test_csv_floats_are_the_shortest_round_trip_text(sim_run, tmp_path):
+    """Issue 25.7: every number of an exported CSV is repr(float) of its value (``0.01``, not
+    ``0.01000000000000000021``) and reads back to the same float64."""
+    res = CliRunner().invoke(app, ["export", str(sim_run), "--format", "csv", "--out",
+                                   str(tmp_path / "ex")])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    path = next((tmp_path / "ex").glob("*.csv"))
+    lines = [x for x in path.read_text().splitlines() if not x.startswith("#")]
+    cells = [c for line in lines[1:] for c in line.split(",") if c]
+    assert len(cells) > 1000
+    assert all(repr(float(c)) == c or repr(float(c)) == c + ".0" for c in cells), [
+        c for c in cells if repr(float(c)) not in (c, c + ".0")][:5]  # fmt: skip
+    back = pd.read_csv(path, comment="#")
+    series = pd.read_parquet(next(sim_run.glob("*/series.parquet")))
+    np.testing.assert_array_equal(back["t"].to_numpy(), series["t"].to_numpy())  # exact

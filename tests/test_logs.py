@@ -402,7 +402,9 @@ def test_log_metrics_equal_compute_for_any_metrics_config(units, window, skip):
     cfg = log_cfg(**mc)
     got = records.log_record(cfg, d, logs.trial_metrics(cfg, d))
     want = metrics.compute(d.t, d.q - d.q_ref, d.u, **mc)
-    assert {k: got[k] for k in want} == want
+    # NaN-safe: an empty chattering window (skip = T) is NaN in both (docs/model.md, Metrics)
+    same = {k: got[k] == v or (math.isnan(got[k]) and math.isnan(v)) for k, v in want.items()}
+    assert all(same.values()), {k: (got[k], want[k]) for k, ok in same.items() if not ok}
 
 
 def test_resampled_grid_is_held_to_the_row_limit(tmp_path, monkeypatch):

@@ -84,6 +84,20 @@ def moving_average(x: np.ndarray, window: int) -> np.ndarray:
     return (c[hi] - c[lo]) / (hi - lo)[:, None]
 
 
+def chatter_window_empty(t: np.ndarray, chatter_skip: float) -> bool:
+    """Whether the chattering window ``t >= t_0 + chatter_skip`` holds a single sample of
+    several (``T = chatter_skip``: only the last one). There the centred average is the
+    sample itself and the index would be round-off, so :func:`compute` gives NaN. (A skip
+    longer than the trial keeps every sample instead.)
+
+    >>> t = np.linspace(0.0, 1.0, 11)
+    >>> chatter_window_empty(t, 1.0), chatter_window_empty(t, 0.9), chatter_window_empty(t, 5.0)
+    (True, False, False)
+    """
+    t = np.asarray(t, dtype=float)
+    return len(t) > 1 and int(np.count_nonzero(t >= t[0] + chatter_skip)) == 1
+
+
 def compute(
     t: np.ndarray,
     e_rad: np.ndarray,
@@ -130,9 +144,7 @@ def compute(
     keep = t >= t[0] + chatter_skip
     if not np.any(keep):
         keep = np.ones_like(t, dtype=bool)
-    # a window of one sample (T = chatter_skip: only the last one) has no extent; there the
-    # centred average is the sample itself and the index would be round-off: not a number
-    empty_window = len(t) > 1 and int(np.count_nonzero(keep)) == 1
+    empty_window = chatter_window_empty(t, chatter_skip)
     for j in range(e.shape[1]):  # per joint: 2 on the SR-800, n on a described arm
         i = j + 1
         out[f"IAE_{i}"] = _trapz(np.abs(e[:, j]), t)

@@ -8,7 +8,8 @@ trial folder (with ``metrics.json`` and ``series.parquet``) and writes one file 
 (a ``.mcap`` file or a ``.rosbag2`` folder for the bag formats, :mod:`scararepro.results.bags`):
 columns :data:`scararepro.results.logs.LOG_COLUMNS` in rad, rad/s and s. The velocities are
 exported too, so an ingest derives nothing and gives the same metrics. CSV floats are
-written with ``%.17g``, which round-trips every float64 exactly.
+written as the shortest text that reads back to the same float64 (Python's ``repr``:
+``0.03``, not ``0.029999999999999999``), so the file round-trips exactly and stays short.
 """
 
 from __future__ import annotations
@@ -31,8 +32,9 @@ from scararepro.results.storage import (
     read_series,
 )
 
-#: float64 -> text -> float64 is exact with 17 significant digits (IEEE 754 binary64).
-CSV_FLOAT_FORMAT = "%.17g"
+#: How CSV floats are written: None is pandas' default, the shortest round-trip text
+#: (``repr``); float64 -> text -> float64 is exact.
+CSV_FLOAT_FORMAT: str | None = None
 
 
 @dataclass

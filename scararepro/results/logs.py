@@ -179,6 +179,10 @@ def trial_metrics(cfg: LogTrialConfig, data: LogData) -> dict[str, float]:
     for k, v in m.items():
         if math.isfinite(v) or (k in _NAN_BY_DEFINITION and _NAN_BY_DEFINITION[k](m)):
             continue
+        if k.startswith("chatter_pct_u") and metrics_mod.chatter_window_empty(
+            data.t, cfg.metrics.chatter_skip
+        ):  # a window of one sample: not a number by definition (docs/model.md, Metrics)
+            continue
         src = next((c for p, c in _METRIC_COLUMNS.items() if k.startswith(p)), "t, q, q_ref")
         raise LogError(
             f"{data.path}: metric {k!r} = {v} is not finite (from columns {src}; t spans "
