@@ -269,7 +269,17 @@ def test_observe_accepts_a_bag(sim_run, tmp_path):
     assert res.exit_code == 0, res.output
     res = r.invoke(app, ["observe", str(tmp_path / "grnn.mcap"), "--run", str(sim_run)])
     assert res.exit_code == 0, res.output
-    assert json.loads(res.stdout)["trial"] == "grnn"
+    summ = json.loads(res.stdout)
+    assert summ["trial"] == "grnn"
+    # issue 25.7: the bag's /delta_hat (export writes it) is read, so the replay is compared
+    # with the logged estimate, as for a CSV: the same observer, the same samples, ~0
+    assert "rms_logged_delta_hat" in summ and max(summ["rms_difference"]) < 1e-9
+    assert summ["rms_logged_delta_hat"] == pytest.approx(summ["rms_delta_hat"], rel=1e-9)
+    # a bag: mapping given without delta_hat leaves it out, as documented
+    d = bags.read_bag(tmp_path / "grnn.mcap")
+    assert d.delta_hat is not None
+    no_dh = bags.read_bag(tmp_path / "grnn.mcap", BagMapping())
+    assert no_dh.delta_hat is None and np.array_equal(no_dh.q, d.q)
 
 
 def test_sample_bag_and_its_twin(tmp_path):

@@ -129,7 +129,9 @@ def read_bag(
     Parameters
     ----------
     path : rosbag2 folder, ``.mcap``, ``.db3`` or ROS 1 ``.bag`` file.
-    mapping : topics, fields, joint names, time base; None: the layout export writes.
+    mapping : topics, fields, joint names, time base; None: the layout export writes,
+        with its ``/delta_hat`` topic read when the bag has it (``scararepro observe`` then
+        compares the replayed estimate with the logged one).
     angle : unit of positions and velocities, ``"rad"`` or ``"deg"`` (per second).
     resample : ``"refuse"`` topics whose stamps differ from the ``q`` topic's and an
         irregular ``q`` topic, or align them ``"linear"``-ly (``u`` by ``command_hold``).
@@ -151,6 +153,17 @@ def read_bag(
     m = mapping or BagMapping()
     if not path.exists():
         raise LogError(f"{path}: bag does not exist")
+    try:
+        reader = AnyReader([path], default_typestore=_typestore())
+        reader.open()
+    except LogError:
+        raise
+    except Exception as exc:  # rosbags raises several types for damaged bags
+        raise LogError(f"{path}: not a readable bag ({_why(exc)})") from None
+    if mapping is None and any(  # export's layout: its /delta_hat is read when it is there
+        c.topic == DELTA_HAT.topic and c.msgtype == JOINT_STATE for c in reader.connections
+    ):
+        m = m.model_copy(update={"delta_hat": DELTA_HAT})
     skip = ("q_ref", "dq_ref") if m.reference is not None else ()
     used = {k: getattr(m, k) for k in SIGNALS if getattr(m, k) is not None and k not in skip}
     topics: dict[str, _Topic] = {}
@@ -160,13 +173,6 @@ def read_bag(
             top.fields.append(sig.field)
             top.v[sig.field] = (array("d"), array("d"))
         top.signals.setdefault(sig.field, []).append(key)
-    try:
-        reader = AnyReader([path], default_typestore=_typestore())
-        reader.open()
-    except LogError:
-        raise
-    except Exception as exc:  # rosbags raises several types for damaged bags
-        raise LogError(f"{path}: not a readable bag ({_why(exc)})") from None
     try:
         conns = _connections(path, reader, topics)
         start = stop = None
