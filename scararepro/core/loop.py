@@ -5,7 +5,8 @@ The reference loop :func:`scararepro.core.sim.simulate` and the compiled engine
 (:mod:`scararepro.core.scenario`); this module stands above both. ``auto`` takes the compiled
 loop when :func:`scararepro.core.engine.check_supported` passes, else the reference, and says why
 in ``result.extra["engine_fallback"]``; the compiled engine (numba) is imported only when
-it may be used.
+it may be used. A described arm (``robot:``) has its own compiled loop,
+:func:`scararepro.core.njoint_kernel.simulate`, chosen the same way.
 """
 
 from __future__ import annotations
@@ -37,6 +38,8 @@ def run(cfg: TrialConfig, engine: str = "auto", progress=None) -> tuple[SimResul
     """
     if engine not in ENGINES:
         raise ValueError(f"engine {engine!r}: expected one of {ENGINES}")
+    if cfg.robot != "sr800":
+        return _run_robot(cfg, engine, progress)
     reason = None
     if engine != "reference":
         from scararepro.core import engine as eng
@@ -52,6 +55,28 @@ def run(cfg: TrialConfig, engine: str = "auto", progress=None) -> tuple[SimResul
     if reason is not None:
         res.extra["engine_fallback"] = reason
     return _with_delta(cfg, res), "reference"
+
+
+def _run_robot(cfg: TrialConfig, engine: str, progress) -> tuple[SimResult, str]:
+    """A described arm: the compiled n-joint loop (:mod:`scararepro.core.njoint_kernel`)
+    when it supports ``cfg`` and ``engine`` allows it, else the reference loop."""
+    reason = None
+    if engine != "reference":
+        from scararepro.core import njoint_kernel as nk
+
+        reason = nk.unsupported_reason(cfg)
+        if reason is None:
+            return nk.simulate(cfg, progress=progress), "numba"
+        if engine == "numba":
+            from scararepro.core.engine import EngineUnsupported
+
+            raise EngineUnsupported(reason)
+    from scararepro.core.sim import simulate
+
+    res = simulate(cfg, progress=progress)
+    if reason is not None:
+        res.extra["engine_fallback"] = reason
+    return res, "reference"
 
 
 def _with_delta(cfg: TrialConfig, res: SimResult) -> SimResult:
@@ -73,6 +98,12 @@ def compile_seconds(cfg: TrialConfig, engine: str) -> float:
     if engine == "reference":
         return 0.0
     t0 = time.perf_counter()
+    if cfg.robot != "sr800":
+        from scararepro.core import njoint_kernel as nk
+
+        if nk.unsupported_reason(cfg) is not None:
+            return 0.0
+        return nk.warmup(cfg)
     from scararepro.core import engine as eng
 
     if engine == "auto" and not eng.available(cfg):

@@ -63,22 +63,29 @@ def description_file(desc: RobotDescription) -> Path:
     """The description's file: ``urdf`` / ``mjcf``, or ``model`` inside ``package``."""
     if desc.package is None:
         return Path(desc.path)
-    folder = PACKAGES.get(desc.package)
+    return _package_file(desc.package, desc.model)
+
+
+@lru_cache(maxsize=32)
+def _package_file(package: str, model: str) -> Path:
+    """``model`` inside the installed ``package`` (cached: reading a package's file list
+    costs about 25 ms, a tenth of a 20 s 7-joint trial on the compiled loop)."""
+    folder = PACKAGES.get(package)
     if folder is None:
-        raise RobotError(f"robot.package: {desc.package!r}; expected one of {sorted(PACKAGES)}")
+        raise RobotError(f"robot.package: {package!r}; expected one of {sorted(PACKAGES)}")
     from importlib import metadata
 
     try:
-        files = metadata.files(desc.package) or []
+        files = metadata.files(package) or []
     except metadata.PackageNotFoundError:
         raise RobotError(
-            f"robot.package: {desc.package} is not installed: pip install 'scararepro[robots]'"
+            f"robot.package: {package} is not installed: pip install 'scararepro[robots]'"
         ) from None
-    want = f"{folder}/{desc.model}".replace("\\", "/")
+    want = f"{folder}/{model}".replace("\\", "/")
     for f in files:
         if str(f).replace("\\", "/").endswith(want):
             return Path(str(f.locate()))
-    raise RobotError(f"robot.model: {desc.model!r} is not a file under {desc.package}'s robots/")
+    raise RobotError(f"robot.model: {model!r} is not a file under {package}'s robots/")
 
 
 # ----------------------------------------------------------------------------- loading
@@ -458,6 +465,13 @@ class RobotPlant:
         d.qpos[:] = q
         d.qvel[:] = dq
         mj.mj_forward(self.before, d)
+
+    @property
+    def bad_values(self) -> np.ndarray:
+        """MuJoCo's counts of a non-finite or huge qpos, qvel, qacc or ctrl (a view into the
+        data, as :attr:`MujocoArm.bad_values`): any count above 0 is a runaway."""
+        w = self._mj.mjtWarning
+        return self.data.warning.number[int(w.mjWARN_BADQPOS) : int(w.mjWARN_BADCTRL) + 1]
 
     def step(self, u, n: int, after: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """``n`` RK4 steps with ``ctrl = u`` held; the model after the change if ``after``."""

@@ -132,6 +132,8 @@ class _TruePlant:
         q, dq = self.q, self.dq
         if self.kind == "mujoco" and self.mj.bad_values.any():
             return sc.MUJOCO_RESET, math.nan
+        if self.kind == "robot" and self.robot.bad_values.any():
+            return sc.MUJOCO_RESET, math.nan
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
             return sc.NONFINITE_STATE, math.nan
         if self.kind == "elastic" and not np.all(np.isfinite(self.y[4:8])):
