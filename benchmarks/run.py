@@ -36,9 +36,11 @@ of the two MuJoCo loops against each other. ``python benchmarks/run.py --plant``
 this case.
 
 A third case, ``robot`` (:func:`robot_benchmark`, ``--robot`` alone), times the 7-joint Panda
-of ``configs/examples/panda.yaml`` (GRNN-SMC, MuJoCo plant, Pinocchio nominal model) per 1 kHz
-step through the reference loop, and its controller step alone, against MuJoCo's own
-``mj_step`` on the same plant model as the baseline.
+of ``configs/examples/panda.yaml`` (GRNN-SMC, MuJoCo plant) per 1 kHz step through the
+compiled n-joint loop (``core/njoint_kernel.py``, the whole 20 s trial end to end), the
+reference loop and its controller step alone (numpy + Pinocchio), against MuJoCo's own
+``mj_step`` on the same plant model as the baseline; the issue's target is the compiled loop
+at most 10 us per step (about 2.2x ``mj_step``'s 4.6 us on an idle core).
 
 Every time is the median of several repeats. Writes ``benchmarks/results.json``:
 ``{"machine": ..., "compile": ..., "checks": ..., "results": [{name, us_per_step,
@@ -475,15 +477,18 @@ def mujoco_loop_benchmark() -> dict:
 ROBOT_CONFIG = ROOT / "configs/examples/panda.yaml"
 ROBOT_TRIAL = "grnn_smc"
 T_ROBOT = 1.0  # [s] of the 7-joint reference loop
+T_ROBOT_COMPILED = 20.0  # [s] of the compiled loop: the example's whole trial
 REPEATS_ROBOT = 3
 
 
 def robot_benchmark() -> dict | None:
     """The 7-joint Panda (``configs/examples/panda.yaml``'s ``grnn_smc``: GRNN with 50 + 25
-    centres along the reference, MuJoCo plant, Pinocchio nominal model) per 1 kHz step,
+    centres along the reference, MuJoCo plant, sin(atan), payload change) per 1 kHz step,
     against MuJoCo's own ``mj_step`` on the same plant model (the baseline: what stepping
-    the plant alone costs), in one run; and the controller's step alone. None without the
-    ``robots`` extra."""
+    the plant alone costs), all alternating in one run: the compiled loop
+    (:func:`scararepro.core.njoint_kernel.simulate`, the whole 20 s trial end to end:
+    setup, kernel, tip kinematics), the reference loop (1 s) and its controller step alone.
+    None without the ``robots`` extra."""
     try:
         import mujoco
         import pinocchio  # noqa: F401
@@ -491,16 +496,19 @@ def robot_benchmark() -> dict | None:
         print("robot benchmark skipped: pip install 'scararepro[robots]'")
         return None
     from scararepro.config import load_experiment
-    from scararepro.core import sim
+    from scararepro.core import njoint_kernel, sim
     from scararepro.core.controllers import SMC
     from scararepro.core.robot import RobotPlant
     from scararepro.core.scenario import reference_arrays, robot_setup
 
     exp = load_experiment(ROBOT_CONFIG)
-    cfg = with_timing(next(c for c in exp.trials if c.name == ROBOT_TRIAL), T_ROBOT)
+    full = next(c for c in exp.trials if c.name == ROBOT_TRIAL)
+    cfg = with_timing(full, T_ROBOT)
+    compiled = with_timing(full, T_ROBOT_COMPILED)
     setup = robot_setup(cfg)
     assert setup is not None
     k_total = int(round(T_ROBOT / cfg.timing.Ts))
+    k_compiled = int(round(T_ROBOT_COMPILED / cfg.timing.Ts))
     plant = RobotPlant(setup.desc, cfg.timing.Ts, setup.before, setup.after)
     m, d = plant.before, plant.data
 
@@ -517,33 +525,52 @@ def robot_benchmark() -> dict | None:
         for k in range(k_total):
             ctrl.step(q_ref[k], dq_ref[k], ddq_ref[k], 0.0 * q_ref[k], 0.0 * dq_ref[k], 1e-3)
 
-    times: dict[str, list[float]] = {"loop": [], "mj_step": [], "controller": []}
-    status = "?"
+    t0 = time.perf_counter()
+    njoint_kernel.warmup(compiled)  # compile, or load numba's cache
+    warm_s = time.perf_counter() - t0
+    times: dict[str, list[float]] = {"loop": [], "compiled": [], "mj_step": [], "controller": []}
+    status = compiled_status = "?"
+    res = {}
     for _ in range(REPEATS_ROBOT):  # alternate, so that load hits them alike
         plant.reset(q_ref[0], dq_ref[0])
         t0 = time.perf_counter()
         mj_alone()
         times["mj_step"].append(time.perf_counter() - t0)
         t0 = time.perf_counter()
+        res["compiled"] = njoint_kernel.simulate(compiled)
+        times["compiled"].append((time.perf_counter() - t0) * k_total / k_compiled)
+        t0 = time.perf_counter()
         controller_alone()
         times["controller"].append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        status = sim.simulate(cfg).status
+        res["loop"] = sim.simulate(cfg)
         times["loop"].append(time.perf_counter() - t0)
+    status, compiled_status = res["loop"].status, res["compiled"].status
     us = {k: statistics.median(v) / k_total * 1e6 for k, v in times.items()}
     names = {
         "mj_step": "MuJoCo mj_step alone (the baseline)",
+        "compiled": "7-joint GRNN-SMC closed loop, compiled njoint_kernel.simulate, end to end",
         "controller": "GRNN-SMC controller step alone (numpy + Pinocchio)",
         "loop": "7-joint GRNN-SMC closed loop, reference sim.simulate, end to end",
     }
+    # the two loops on the same trial (T sets the GRNN's centres along the reference)
+    a, b = njoint_kernel.simulate(cfg), res["loop"]
+    gap = max(
+        float(np.abs(getattr(a, f) - getattr(b, f)).max())
+        / max(float(np.abs(getattr(b, f)).max()), 1.0)
+        for f in ("q", "dq", "e", "u", "delta_hat", "w_norms")
+    )
     out = {
-        "loop": f"{ROBOT_CONFIG.relative_to(ROOT)}:{ROBOT_TRIAL}, T={T_ROBOT:g} s, Ts=1 ms, "
-        f"{setup.desc.n} joints, status {status}",
+        "loop": f"{ROBOT_CONFIG.relative_to(ROOT)}:{ROBOT_TRIAL}, Ts=1 ms, {setup.desc.n} joints; "
+        f"compiled T={T_ROBOT_COMPILED:g} s (status {compiled_status}), reference "
+        f"T={T_ROBOT:g} s (status {status})",
+        "compiled_warmup_s": round(warm_s, 2),
+        "compiled_vs_reference_max_rel_diff": gap,
         "results": [
             {
                 "name": names[k],
                 "us_per_step": round(us[k], 2),
-                "ratio_to_mj_step": round(us[k] / us["mj_step"], 1),
+                "ratio_to_mj_step": round(us[k] / us["mj_step"], 2),
             }
             for k in names
         ],  # fmt: skip
@@ -552,7 +579,9 @@ def robot_benchmark() -> dict | None:
     w = max(len(n) for n in names.values())
     print(f"{'what':<{w}}  {'us/step':>9}  {'x mj_step':>9}")
     for r in out["results"]:
-        print(f"{r['name']:<{w}}  {r['us_per_step']:>9.2f}  {r['ratio_to_mj_step']:>9.1f}")
+        print(f"{r['name']:<{w}}  {r['us_per_step']:>9.2f}  {r['ratio_to_mj_step']:>9.2f}")
+    print(f"compiled vs reference on the {T_ROBOT:g} s trial: max relative difference "
+          f"{gap:.2g}; warm-up {warm_s:.2f} s")  # fmt: skip
     return out
 
 
