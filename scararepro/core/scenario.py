@@ -306,10 +306,25 @@ def robot_problem(cfg: TrialConfig) -> str | None:
     ):
         if getattr(pc, key) != getattr(default, key):
             return f"plant.{key}: {why}"
+    if not pc.dynamics.is_off():
+        return "plant.dynamics: eq. (4)'s SR-800 numbers; a description gives its own inertias"
+    c = cfg.controller
+    if not c.nominal.is_off() or c.model_coriolis != type(c).model_fields["model_coriolis"].default:
+        key = "nominal" if not c.nominal.is_off() else "model_coriolis"
+        return (
+            f"controller.{key}: the SR-800's nominal model; a described arm's is Pinocchio on "
+            "its description (docs/model.md 2.10); leave it out"
+        )
     if not pc.elasticity.is_off():
-        return "plant.elasticity is not built for robot descriptions; leave it off"
+        return (
+            "plant.elasticity is not built for robot descriptions (a two-mass joint needs a "
+            "motor DOF per joint in the MuJoCo model); leave it off"
+        )
     if pc.friction.stick is not None:
-        return "plant.friction.stick: a robot's dry friction is MuJoCo's frictionloss; leave it out"
+        return (
+            "plant.friction.stick: a robot's dry friction is MuJoCo's frictionloss, which "
+            "sticks below its level: set robot.plant.frictionloss instead"
+        )
     if pc.actuator.rate_limit is not None:
         return "plant.actuator.rate_limit has no MuJoCo actuator; leave it null"
     try:
