@@ -33,8 +33,6 @@ REFUSED = {
                                    "friction": {"coulomb_width": 0.0}}},
                         ("plant.dynamics",)),
     "SR-800 nominal": ({"controller": {"nominal": {"a": 3.0}}}, ("controller.nominal",)),
-    "SR-800 Coriolis": ({"controller": {"model_coriolis": "consistent"}},
-                        ("controller.model_coriolis",)),
 }  # fmt: skip
 
 

@@ -308,12 +308,10 @@ def robot_problem(cfg: TrialConfig) -> str | None:
             return f"plant.{key}: {why}"
     if not pc.dynamics.is_off():
         return "plant.dynamics: eq. (4)'s SR-800 numbers; a description gives its own inertias"
-    c = cfg.controller
-    if not c.nominal.is_off() or c.model_coriolis != type(c).model_fields["model_coriolis"].default:
-        key = "nominal" if not c.nominal.is_off() else "model_coriolis"
+    if not cfg.controller.nominal.is_off():  # (model_coriolis: a description's is consistent)
         return (
-            f"controller.{key}: the SR-800's nominal model; a described arm's is Pinocchio on "
-            "its description (docs/model.md 2.10); leave it out"
+            "controller.nominal: the SR-800's nominal numbers; a described arm's nominal model "
+            "is Pinocchio on its description (docs/model.md 2.10); leave it out"
         )
     if not pc.elasticity.is_off():
         return (
