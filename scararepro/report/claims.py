@@ -257,7 +257,12 @@ def condition47_for_config(cfg: Mapping[str, Any]) -> list[Condition47Row]:
         "b2": gains.get("b2", 5.0), "e0": traj.get("initial_error", (0.0, 0.0)),
         "de0": traj.get("initial_velocity_error", (0.0, 0.0)),
     }  # fmt: skip
-    lengths = [len(v) for v in values.values() if isinstance(v, list | tuple)]
+    # the joint count: any per-joint vector (a Panda's scalar gains and errors leave it to
+    # its joint-space trajectory's centre, or a Cartesian path's posture)
+    joint_vectors = list(values.values()) + [traj.get("posture")]
+    if traj.get("space", "joint") == "joint":
+        joint_vectors += [traj.get(k) for k in ("centre", "amplitude", "omega", "phase")]
+    lengths = [len(v) for v in joint_vectors if isinstance(v, list | tuple)]
     n = max(lengths) if lengths else 2
 
     def per_joint(v: Any, j: int) -> float:

@@ -429,6 +429,59 @@ def _conditions(df: pd.DataFrame, factor: str, swept: Sequence[str]) -> list[str
     return conds
 
 
+def _chatter_columns(df: pd.DataFrame) -> list[str]:
+    """The per-joint chattering index columns (2 on the SR-800, n on a described arm)."""
+    cols = [c for c in df.columns if re.fullmatch(r"chatter_pct_u\d+", str(c))]
+    return sorted(cols, key=lambda c: int(c.rsplit("u", 1)[1]))
+
+
+def _chattering(df: pd.DataFrame, swept: Sequence[str], spec: SweepSpec, lost: np.ndarray) -> str:
+    """The saturations' chattering index per joint (docs/model.md 1, ``chatter_pct_u<i>``):
+    the same paired comparisons at the study's unit as the IAE's, one Holm family per
+    joint, with the same margin and decision rule. The paper's claim: sat chatters more."""
+    conds = _conditions(df, "saturation", swept)
+    kw = {"conditions": conds, "unit": spec.analysis_unit, "lost": np.asarray(lost, bool),
+          "pair_on": ["seed"]}  # fmt: skip
+    rows, more, fewer, label = [], [], [], ""
+    for col in _chatter_columns(df):
+        joint = col.rsplit("u", 1)[1]
+        for c in compare_levels(df, "saturation", col, **kw):  # type: ignore[arg-type]
+            t = c.test
+            label = c.label
+            rows.append([
+                joint, f"{c.b} vs {c.a}", str(c.n),
+                f"{_pct(t.rel_mean)} [{_pct(t.rel_low)}, {_pct(t.rel_high)}]",
+                _num(c.median_ratio), _p(c.p_t_holm), c.decision,
+            ])  # fmt: skip
+            if "sat" in (c.a, c.b) and c.decision in ("lower", "higher"):
+                sat_up = (c.decision == "higher") == (c.b == "sat")
+                side = more if sat_up else fewer
+                if joint not in side:
+                    side.append(joint)
+    if not rows:
+        return ""
+    head = ["joint", "pair (y vs x)", "n (units)", "rel. diff y/x\u22121 [95% t-CI]",
+            "median ratio y/x", "p (t, Holm)", "decision"]  # fmt: skip
+    said = (
+        "sat's chattering index is higher than a smooth saturation's, beyond the margin, on "
+        f"joint(s) {', '.join(more)}"
+        if more else "sat's chattering index is nowhere higher than a smooth saturation's "
+        "beyond the margin"
+    )  # fmt: skip
+    if fewer:
+        said += f"; it is lower on joint(s) {', '.join(fewer)}"
+    return (
+        "<h4>Chattering comparison</h4>"
+        '<p class="note">The chattering index per joint (100 P99|u_i \u2212 movavg(u_i)| / '
+        "max|u_i| after the metrics' chatter_skip; docs/model.md 1) per saturation, compared "
+        f"as the IAE is: unit the {_e(label)}, one Holm family of pairs per joint, decision "
+        f"with the \u00b1{EQUIVALENCE_MARGIN:.0%} margin.</p>"
+        + _table(head, rows)
+        + f"<p>{_e(said)}. Paper claim: the chattering of sat is higher than that of the "
+        "smooth saturations.</p>"
+    )
+
+
 def _comparison(
     df: pd.DataFrame, factor: str, swept: Sequence[str], title: str, claim: str,
     spec: SweepSpec | None = None, lost: np.ndarray | None = None,
@@ -638,6 +691,8 @@ def render(runs_dir: Path, fig_dir: Path) -> str:
                     "tanh and sin(atan) give similar errors; sat gives the largest.", spec, lost,
                 )  # fmt: skip
                 out.append(html_s)
+            if df["saturation"].nunique() > 1 and _chatter_columns(df):
+                out.append(_chattering(df, swept, spec, lost))
             if df["controller"].nunique() > 1:
                 html_c, _ = _comparison(
                     df, _controller_factor(df), swept, "Controller comparison",
