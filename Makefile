@@ -6,7 +6,7 @@ REPORTS ?= reports
 export MPLBACKEND := Agg
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint format typecheck reproduce bench studies mutation clean
+.PHONY: help install test lint format typecheck reproduce bench studies robot-studies mutation clean
 
 help: ## Show this help
 	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*?## "}{printf "  %-12s %s\n", $$1, $$2}'
@@ -38,6 +38,11 @@ reproduce: install ## Both paper experiments + the sweep studies, the report (HT
 
 studies: install ## Run every sweep study in configs/studies/*.yaml (resumes; see docs/sweeps.md)
 	@set -e; for f in configs/studies/*.yaml; do \
+		echo "== $$f"; $(VENV)/bin/scararepro sweep $$f --out $(RUNS); \
+	done
+
+robot-studies: install ## The robots studies (configs/studies/robots/*.yaml; robots extra; not in reproduce)
+	@set -e; for f in configs/studies/robots/*.yaml; do \
 		echo "== $$f"; $(VENV)/bin/scararepro sweep $$f --out $(RUNS); \
 	done
 
