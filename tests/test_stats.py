@@ -31,6 +31,16 @@ def test_mean_ci_degenerate_sizes():
     assert one.mean == 2.5 and math.isnan(one.low) and math.isnan(one.high)
 
 
+@pytest.mark.parametrize("scale", [1e-200, 1.0, 1e200])
+def test_mean_ci_scale_invariant(scale):
+    # Unit: the values themselves. The sd of [1, 2, 3] is exactly 1; scaled by 1e-200 the
+    # unscaled squares underflow (the sd came out 0 before the scaling), by 1e200 they
+    # overflow. Both must give scale * 1 to a few ulps.
+    ci = mean_ci(np.array([1.0, 2.0, 3.0]) * scale)
+    assert ci.sd == pytest.approx(scale, rel=1e-14)
+    assert ci.low < ci.mean < ci.high
+
+
 def test_cohen_dz_known_value():
     # d = [1, 2, 3]: mean 2, sample sd 1 -> d_z = 2 exactly
     assert cohen_dz([1.0, 2.0, 3.0]) == pytest.approx(2.0, rel=1e-15)

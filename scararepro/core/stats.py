@@ -59,7 +59,15 @@ def mean_ci(x: Sequence[float] | np.ndarray, level: float = 0.95) -> MeanCI:
     m = float(a.mean())
     if n < 2:
         return MeanCI(m, float("nan"), float("nan"), 1, float("nan"), level)
-    sd = float(a.std(ddof=1))
+    # Far from 1 in magnitude, the standard deviation on values scaled to at most 1: the
+    # squares of differences of about 1e-200 underflow to 0 unscaled (sd = 0, a zero-width
+    # interval around values that do differ), those of 1e200 overflow. Near 1 it is numpy's
+    # own, to the last bit.
+    scale = float(np.max(np.abs(a)))
+    if math.isfinite(scale) and (0.0 < scale < 1e-100 or scale > 1e100):
+        sd = float((a / scale).std(ddof=1)) * scale
+    else:
+        sd = float(a.std(ddof=1))
     h = float(st.t.ppf(0.5 + level / 2.0, n - 1)) * sd / math.sqrt(n)
     return MeanCI(m, m - h, m + h, n, sd, level)
 

@@ -24,6 +24,7 @@ from scararepro.results.storage import (
     read_metrics,
     read_series,
     results_lock,
+    trial_dirs,
 )
 
 #: Columns a trial's series must have for the figures (the rest are optional).
@@ -104,24 +105,15 @@ def _load_experiment_results(exp_dir: Path, with_series: bool) -> ExperimentData
     man = read_manifest(exp_dir)
     configs = {c.get("name"): c for c in man.get("resolved_config") or [] if isinstance(c, dict)}
     data = ExperimentData(str(man.get("experiment", exp_dir.name)), exp_dir, man)
-    for i, entry in enumerate(man["trials"]):
-        where = f"{exp_dir / 'manifest.json'}: trials[{i}]"
-        if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
-            raise ResultsError(f"{where}: expected a mapping with a 'name'")
-        d = entry.get("dir")
-        if not isinstance(d, str) or not d or Path(d).name != d or d in (".", ".."):
-            raise ResultsError(f"{where}: 'dir' must be a folder name, got {d!r}")
-        tdir = exp_dir / d
-        if not tdir.is_dir():
-            raise ResultsError(f"{tdir}: trial folder missing (listed in {where})")
+    for name, tdir in trial_dirs(exp_dir, man):
         metrics = read_metrics(tdir)
-        cfg = configs.get(entry["name"])
+        cfg = configs.get(name)
         series = None
         if with_series:
             series = read_series(tdir)
             _check_series(tdir / "series.parquet", series)
             series = _with_tip(series, cfg)
-        data.trials.append(TrialData(entry["name"], tdir, metrics, cfg, series))
+        data.trials.append(TrialData(name, tdir, metrics, cfg, series))
     return data
 
 

@@ -49,6 +49,7 @@ from scararepro.results.storage import (
     read_manifest,
     read_metrics,
     results_lock,
+    trial_dirs,
 )
 
 #: Metrics compared unless ``--metric`` names others, with their unit (``{u}``: the
@@ -154,15 +155,8 @@ def load_run(path: Path) -> RunData:
 def _load_experiment(path: Path, man: dict) -> RunData:
     run = RunData(path, "experiment", man)
     configs = _configs(man)
-    for i, entry in enumerate(man["trials"]):
-        where = f"{path / MANIFEST}: trials[{i}]"
-        if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
-            raise CompareError(f"{where}: expected a mapping with a 'name'")
-        d = entry.get("dir")
-        if not isinstance(d, str) or not d or Path(d).name != d or d in (".", ".."):
-            raise CompareError(f"{where}: 'dir' must be a folder name, got {d!r}")
-        tdir = path / d
-        run.units[entry["name"]] = {0: Unit(read_metrics(tdir), configs.get(entry["name"]), tdir)}
+    for name, tdir in trial_dirs(path, man):
+        run.units[name] = {0: Unit(read_metrics(tdir), configs.get(name), tdir)}
     return run
 
 

@@ -159,6 +159,30 @@ def read_manifest(exp_dir: Path) -> dict:
     return m
 
 
+def trial_dirs(exp_dir: Path, man: dict) -> list[tuple[str, Path]]:
+    """The ``(name, folder)`` of every trial a manifest lists, each entry checked.
+
+    The one reader of a manifest's ``trials`` list (the report and ``compare`` both use
+    it). Raises :class:`ResultsError` naming the manifest and the entry when an entry is
+    not a mapping with a ``name``, its ``dir`` is not a plain folder name (no path, so a
+    damaged manifest cannot point outside the experiment), or the folder is missing.
+    """
+    exp_dir = Path(exp_dir)
+    out: list[tuple[str, Path]] = []
+    for i, entry in enumerate(man["trials"]):
+        where = f"{exp_dir / MANIFEST}: trials[{i}]"
+        if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
+            raise ResultsError(f"{where}: expected a mapping with a 'name'")
+        d = entry.get("dir")
+        if not isinstance(d, str) or not d or Path(d).name != d or d in (".", ".."):
+            raise ResultsError(f"{where}: 'dir' must be a folder name, got {d!r}")
+        tdir = exp_dir / d
+        if not tdir.is_dir():
+            raise ResultsError(f"{tdir}: trial folder missing (listed in {where})")
+        out.append((entry["name"], tdir))
+    return out
+
+
 def experiments(runs_dir: Path) -> list[Path]:
     """Experiment folders (those holding a manifest) under ``runs_dir``, sorted."""
     runs_dir = Path(runs_dir)
