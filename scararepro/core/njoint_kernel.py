@@ -643,6 +643,12 @@ def _vec(x, n: int) -> np.ndarray:
     return np.broadcast_to(np.asarray(x, dtype=float), (n,)).copy()
 
 
+def _own(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Writable C-contiguous float copies: numba compiles a kernel per array type, and a
+    read-only array (the cached reference, an observer's origin) is another type."""
+    return tuple(np.array(a, dtype=float, order="C") for a in arrays)
+
+
 def nominal_mujoco(setup: Any, h: float) -> Any:
     """The nominal model as a MuJoCo model: the cleaned description unperturbed (no
     payload, masses as given, Pinocchio's armature), gravity as the description's."""
@@ -724,15 +730,15 @@ def simulate(cfg: TrialConfig, progress=None) -> sc.SimResult:
     if kind == OBS_GRNN:
         assert isinstance(obs, ctl.GRNNObserver)
         diag = float(c.grnn.input_coupling == "diagonal")
-        grnn = (obs.origin, obs.scale, obs.centres, obs.chi_origin, obs.chi_scale,
-                obs.chi_centres, obs.w_mn.copy(), obs.w_m.copy(),
+        grnn = (*_own(obs.origin, obs.scale, obs.centres, obs.chi_origin, obs.chi_scale,
+                      obs.chi_centres, obs.w_mn, obs.w_m),
                 np.array([c.grnn.spread, diag, 0.0]))  # fmt: skip
     else:
         grnn = (np.ones(2 * n), np.ones(2 * n), np.zeros((1, 2 * n)), np.ones(n), np.ones(n),
                 np.zeros((1, n)), np.zeros((1, n)), np.zeros((1, n, n)), np.zeros(3))  # fmt: skip
     if kind == OBS_MLP:
         assert isinstance(obs, ctl.MLPObserver)
-        mlp = (obs.mid, obs.half, obs.w1.copy(), obs.c.copy(), obs.wa.copy(), obs.wb.copy(),
+        mlp = (*_own(obs.mid, obs.half, obs.w1, obs.c, obs.wa, obs.wb),
                np.array([c.mlp.hidden_gain, obs.feature_scale]))  # fmt: skip
     else:
         mlp = (e000, e000, e0, e000, e0, e00, np.array([0.0, 1.0]))
@@ -780,7 +786,7 @@ def simulate(cfg: TrialConfig, progress=None) -> sc.SimResult:
     with warnings.catch_warnings():  # numba's note that first-class functions are new
         warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
         code, last, val, fallbacks = run_kernel(
-            mj, nom.args(), plant_t, (t, q_ref, dq_ref, ddq_ref), ctrl_f, ctrl_i, grnn, mlp,
+            mj, nom.args(), plant_t, _own(t, q_ref, dq_ref, ddq_ref), ctrl_f, ctrl_i, grnn, mlp,
             hwf, hwi, noise, faulty, out,
         )  # fmt: skip
         tip, tip_ref = tips(plant, out[0][:last]), tips(plant, q_ref[:last])
