@@ -193,3 +193,22 @@ def test_an_uncompiled_kind_falls_back_or_is_refused(monkeypatch):
     assert res.extra["engine_fallback"] == "controller.kind 'grnn' is not compiled for n joints"
     with pytest.raises(EngineUnsupported, match="not compiled"):
         loop.run(cfg, engine="numba")
+
+
+@pytest.mark.parametrize("kind", ["smc", "grnn", "mlp"])
+def test_the_compiled_loop_on_the_sr800_urdf_is_the_analytic_trial(kind):
+    """The strongest oracle, on the compiled loop: the SR-800 as a URDF (MuJoCo plant, the
+    kernel's MuJoCo nominal model; the GRNN on its grid of 2.4) against the analytic model's
+    reference trial (test_robot's exact settings, 1 s, payload change): IAE and series to
+    1e-9 of their largest values."""
+    from test_robot import _pair
+
+    from scararepro.core import metrics
+
+    a, g = _pair(kind)
+    ra, rg = sim.simulate(a), nk.simulate(g)
+    ia, ig = metrics.iae(ra.t, ra.e), metrics.iae(rg.t, rg.e)
+    assert abs(ia - ig) <= 1e-9 * ia
+    for f in ("q", "dq", "e", "u", "delta_hat", "w_norms"):
+        x, y = getattr(ra, f), getattr(rg, f)
+        assert np.abs(x - y).max() <= 1e-9 * max(np.abs(x).max(), 1.0), f
