@@ -99,3 +99,16 @@ def test_the_n_joint_report_renders_without_sideways_scroll(built):
         assert m["tables"] > 0 and m["tablesOutsideBox"] == 0
         assert len(m["figureSizes"]) == n_svg and all(w > 0 and h > 0 for w, h in
                                                       m["figureSizes"])  # fmt: skip
+
+
+def test_the_run_line_of_an_n_joint_arm_names_every_joint(cli, tmp_path):
+    """``scararepro run``'s line per trial: e1 and e2 as on the SR-800, plus the largest
+    error over all 6 joints of the UR5 (the SR-800's line has no such part)."""
+    ur5 = ROOT / "configs" / "examples" / "ur5.yaml"
+    res = cli("run", ur5, "--out", tmp_path / "runs", "--set", "timing.T=0.05", "-k", "grnn")
+    assert res.exit_code == 0, res.stderr
+    line = next(s for s in res.stdout.splitlines() if s.startswith("grnn_smc: ok"))
+    assert "max|e2|" in line and "max|e| over 6 joints 2.86 deg" in line  # e(0) = 0.05 rad
+    sr = ROOT / "configs" / "paper" / "exp1-controllers.yaml"
+    res = cli("run", sr, "--out", tmp_path / "runs", "--set", "timing.T=0.05", "-k", "grnn")
+    assert res.exit_code == 0 and "grnn_smc: ok" in res.stdout and "max|e| over" not in res.stdout

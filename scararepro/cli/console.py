@@ -66,6 +66,15 @@ def summary_table(title: str, outcomes: list[TrialOutcome]) -> Table:
     return table
 
 
+def _all_joints(m: dict) -> str:
+    """``, max|e| over n joints X`` for an arm of more than 2 joints (its e1, e2 are not all)."""
+    errs = [m.get(f"max_abs_e{i}") for i in range(1, 100) if f"max_abs_e{i}" in m]
+    vals = [x for x in errs if isinstance(x, int | float)]
+    if len(errs) <= 2 or not vals:
+        return ""
+    return f", max|e| over {len(errs)} joints {_num(max(vals), 3, m.get('units', ''))}"
+
+
 def summary_lines(title: str, outcomes: list[TrialOutcome]) -> list[str]:
     """Plain-text summary: a title line, then ``name: key value, ...`` per trial, uncut."""
     out = [title]
@@ -73,8 +82,8 @@ def summary_lines(title: str, outcomes: list[TrialOutcome]) -> list[str]:
         c = _cells(o)
         extra = f" {c[7]}" if c[7] else ""
         out.append(
-            f"{c[0]}: {c[1]}, IAE {c[2]}, ITAE {c[3]}, max|e1| {c[4]}, max|e2| {c[5]}, "
-            f"chatter u1 {c[6]}{extra}"
+            f"{c[0]}: {c[1]}, IAE {c[2]}, ITAE {c[3]}, max|e1| {c[4]}, max|e2| {c[5]}"
+            f"{_all_joints(o.metrics)}, chatter u1 {c[6]}{extra}"
         )
     return out
 
