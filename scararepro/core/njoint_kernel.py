@@ -413,87 +413,169 @@ def outside_all(x, bound):
     return -1.0 if inside else big
 
 
+#: Slots of the kernel's integer state ``st``: the delay lines' positions, the noise draws
+#: taken, the samples since the velocity estimate's last received angle.
+S_SENS, S_CMD, S_DRAW, S_GAP = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def sense_stage(q, dq, sens, d_meas, st, seen):
+    """What reaches the controller at this sample: the state pushed ``d_meas`` samples ago
+    (:class:`scararepro.core.hardware.DelayLine`), into ``seen = [q, dq]``."""
+    n = len(q)
+    if d_meas == 0:
+        seen[:n] = q
+        seen[n:] = dq
+        return
+    i = st[S_SENS]
+    seen[:] = sens[i]
+    sens[i, :n] = q
+    sens[i, n:] = dq
+    st[S_SENS] = (i + 1) % d_meas
+
+
+@njit(cache=True)
+def measure_stage(seen, stale, hwf, vel_on, noise, st, v_prev, v_y, qm, dqm):
+    """``qm, dqm`` from ``seen`` (``sim._measure``: noise, quantisation; then the velocity
+    estimate), or kept as they are on a stale sample (a fault on the measurement)."""
+    n = len(qm)
+    q_std, dq_std, q_step, dq_step, beta, ts = hwf[0], hwf[1], hwf[2], hwf[3], hwf[5], hwf[10]
+    if stale:
+        if vel_on:
+            st[S_GAP] += 1
+        return
+    for i in range(n):
+        qm[i], dqm[i] = seen[i], seen[n + i]
+    if q_std > 0.0 or dq_std > 0.0:
+        k = st[S_DRAW]
+        for i in range(n):
+            qm[i] = qm[i] + q_std * noise[k, i]
+            dqm[i] = dqm[i] + dq_std * noise[k, n + i]
+        st[S_DRAW] = k + 1
+    if q_step > 0.0:
+        for i in range(n):
+            qm[i] = np.round(qm[i] / q_step) * q_step
+    if dq_step > 0.0:
+        for i in range(n):
+            dqm[i] = np.round(dqm[i] / dq_step) * dq_step
+    if vel_on:
+        for i in range(n):
+            x = (qm[i] - v_prev[i]) / (st[S_GAP] * ts)
+            v_y[i] = v_y[i] + beta * (x - v_y[i])
+            v_prev[i] = qm[i]
+            dqm[i] = v_y[i]
+        st[S_GAP] = 1
+
+
+@njit(cache=True)
+def command_stage(u, u_max, lost, u_sent):
+    """The command the drive receives: ``u`` clipped to ``u_max`` (inf: none), or the last
+    one sent when this sample's is lost (a fault on the command)."""
+    for i in range(len(u)):
+        if u[i] > u_max:
+            u[i] = u_max
+        elif u[i] < -u_max:
+            u[i] = -u_max
+        if lost:
+            u[i] = u_sent[i]
+        u_sent[i] = u[i]
+
+
+@njit(cache=True)
+def sample_check(u, e, w0, w1, e_max, w_max, vel_on, v_y, v_prev):
+    """The divergence test at a sample (``sim._at_sample``): ``(code, value)``, 0 if all pass."""
+    for i in range(len(u)):
+        if not math.isfinite(u[i]):
+            return sc_NONFINITE_U, math.nan
+    val = outside_all(e, e_max)
+    if val != -1.0:
+        return sc_E_RANGE, val
+    val = _outside2(w0, w1, w_max)
+    if val != -1.0:
+        return sc_W_RANGE, val
+    if vel_on:
+        for i in range(len(v_y)):
+            if not (math.isfinite(v_y[i]) and math.isfinite(v_prev[i])):
+                return sc_NONFINITE_VEL, math.nan
+    return 0, 0.0
+
+
+@njit(cache=True)
+def plant_stage(fstep, model, dad, sub, u, cmd, d_cmd, st, ctrl, qpos, qvel, warn, q, dq,
+                dq_max):  # fmt: skip
+    """The command delay line, then ``sub`` ``mj_step`` with ``ctrl`` held; the new state
+    into ``q, dq`` and the runaway test after the sample (``sim._TruePlant.runaway``)."""
+    n = len(u)
+    if d_cmd == 0:
+        for i in range(n):
+            ctrl[i] = u[i]
+    else:
+        i0 = st[S_CMD]
+        for i in range(n):
+            ctrl[i] = cmd[i0, i]
+            cmd[i0, i] = u[i]
+        st[S_CMD] = (i0 + 1) % d_cmd
+    for _ in range(sub):
+        fstep(model, dad)
+    for i in range(n):
+        q[i], dq[i] = qpos[i], qvel[i]
+    for i in range(len(warn)):
+        if warn[i] > 0:
+            return sc_MUJOCO_RESET, math.nan
+    for i in range(n):
+        if not (math.isfinite(q[i]) and math.isfinite(dq[i])):
+            return sc_NONFINITE_STATE, math.nan
+    val = outside_all(dq, dq_max)
+    if val != -1.0:
+        return sc_DQ_MAX, val
+    return 0, 0.0
+
+
 @njit(cache=True)
 def run_kernel(mj, nom, plant, ref, ctrl_f, ctrl_i, grnn, mlp, hwf, hwi, noise, faulty, out):
-    """The sample loop (see :func:`scararepro.core.sim.simulate`). Returns
-    ``(code, last, value, fallbacks)``: the divergence code (0: ran to the end), the
-    number of samples stored, the offending value and the loop fallbacks."""
+    """The sample loop (see :func:`scararepro.core.sim.simulate`), its stages in the
+    reference loop's order. Returns ``(code, last, value, fallbacks)``: the divergence code
+    (0: ran to the end), the number of samples stored, the offending value and the loop
+    fallbacks."""
     fstep, fk, fcom, fcrb, fvel, fmul, frne, sat, asat = mj
     (mad, dad, nqpos, nqvel, nbias, damping, friction) = nom
     (p_before, p_after, pdad, qpos, qvel, ctrl, warn) = plant
     (t, q_ref, dq_ref, ddq_ref) = ref
-    (alpha, b1, b2, xi, b3, b4, dt_det) = ctrl_f
+    (alpha, b1, b2, xi, b3, b4, det_min) = ctrl_f
     (kind, textbook, solve, rcode) = ctrl_i
     (g_origin, g_scale, g_centres, c_origin, c_scale, c_centres, w_mn, w_m, gpar) = grnn
     (mid, half, w1, cb, wa, wb, mpar) = mlp
-    (q_std, dq_std, q_step, dq_step, u_max, beta, t_change, e_max, w_max, dq_max, ts) = hwf
+    u_max, t_change, e_max, w_max, dq_max, ts = hwf[4], hwf[6], hwf[7], hwf[8], hwf[9], hwf[10]
     (sub, d_meas, d_cmd, stale_meas, vel_on) = hwi
     (o_q, o_dq, o_e, o_r, o_u, o_dh, o_w) = out
     nsam, n = q_ref.shape
     spread, diagonal, rpar = gpar[0], gpar[1] != 0.0, gpar[2]
     hg, fs = mpar[0], mpar[1]
-    det_min = dt_det
-    # work arrays (allocated once per trial)
+    # the trial's state and work arrays (allocated once)
     q, dq = qpos.copy(), qvel.copy()
     qm, dqm = q.copy(), dq.copy()
     e, de, r, s = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
-    m, nb = np.zeros((n, n)), np.zeros(n)
-    unit, col = np.zeros(n), np.zeros(n)
-    acc, v = np.zeros(n), np.zeros(n)
-    a, b = np.zeros(n), np.zeros((n, n))
+    m, nb, unit, col = np.zeros((n, n)), np.zeros(n), np.zeros(n), np.zeros(n)
+    acc, v, a, b = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, n))
     u, u_prev, u_sent, dhat = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
     kk, rhs, lu, perm = np.zeros((n, n)), np.zeros(n), np.zeros((n, n)), np.zeros(n, np.int64)
-    qbar = np.zeros(2 * n)
-    xs, xc = np.zeros(2 * n), np.zeros(n)
+    qbar, xs, xc = np.zeros(2 * n), np.zeros(2 * n), np.zeros(n)
     psi, chi = np.zeros(g_centres.shape[0]), np.zeros(c_centres.shape[0])
     xm, hm, dhm = np.zeros(2 * n), np.zeros(w1.shape[0]), np.zeros(w1.shape[0])
-    norms = np.zeros(2)
-    # delay lines: rows pushed d samples ago (filled with the initial sensed state / 0)
-    sens = np.zeros((max(d_meas, 1), 2 * n))
+    norms, seen = np.zeros(2), np.zeros(2 * n)
+    sens = np.zeros((max(d_meas, 1), 2 * n))  # the lines start full: q(0), dq(0) / 0
     for i in range(d_meas):
         sens[i, :n] = q
         sens[i, n:] = dq
     cmd = np.zeros((max(d_cmd, 1), n))
-    i_sens, i_cmd = 0, 0
-    seen = np.zeros(2 * n)
-    applied = np.zeros(n)
-    v_prev, v_y, gap = q - ts * dq, dq.copy(), 1
-    draw, fallbacks = 0, 0
+    v_prev, v_y = q - ts * dq, dq.copy()
+    st = np.zeros(4, np.int64)
+    st[S_GAP] = 1
+    fallbacks = 0
     for k in range(nsam):
-        # sense: what reaches the controller at k (the measurement delay line)
-        if d_meas == 0:
-            seen[:n] = q
-            seen[n:] = dq
-        else:
-            seen[:] = sens[i_sens]
-            sens[i_sens, :n] = q
-            sens[i_sens, n:] = dq
-            i_sens = (i_sens + 1) % d_meas
-        # measure: noise, quantisation, velocity estimate, or the last one on a fault
-        if faulty[k] and stale_meas:
-            if vel_on:
-                gap += 1
-        else:
-            for i in range(n):
-                qm[i], dqm[i] = seen[i], seen[n + i]
-            if q_std > 0.0 or dq_std > 0.0:
-                for i in range(n):
-                    qm[i] = qm[i] + q_std * noise[draw, i]
-                    dqm[i] = dqm[i] + dq_std * noise[draw, n + i]
-                draw += 1
-            if q_step > 0.0:
-                for i in range(n):
-                    qm[i] = np.round(qm[i] / q_step) * q_step
-            if dq_step > 0.0:
-                for i in range(n):
-                    dqm[i] = np.round(dqm[i] / dq_step) * dq_step
-            if vel_on:
-                for i in range(n):
-                    x = (qm[i] - v_prev[i]) / (gap * ts)
-                    v_y[i] = v_y[i] + beta * (x - v_y[i])
-                    v_prev[i] = qm[i]
-                    dqm[i] = v_y[i]
-                gap = 1
+        sense_stage(q, dq, sens, d_meas, st, seen)
+        stale = faulty[k] and stale_meas
+        measure_stage(seen, stale, hwf, vel_on, noise, st, v_prev, v_y, qm, dqm)
         for i in range(n):
             e[i] = qm[i] - q_ref[k, i]
             de[i] = dqm[i] - dq_ref[k, i]
@@ -503,80 +585,39 @@ def run_kernel(mj, nom, plant, ref, ctrl_f, ctrl_i, grnn, mlp, hwf, hwi, noise, 
         nominal_stage(fk, fcom, fcrb, fvel, fmul, frne, mad, dad, nqpos, nqvel, nbias,
                       damping, friction, qm, dqm, m, nb, unit, col)  # fmt: skip
         law_stage(sat, e, de, ddq_ref[k], alpha, b1, b2, xi, textbook, m, nb, acc, v)
-        if kind == 1:
+        if kind == OBS_GRNN:
             grnn_terms(qbar, g_origin, g_scale, g_centres, c_origin, c_scale, c_centres,
                        spread, diagonal, w_mn, w_m, xs, xc, psi, chi, a, b)  # fmt: skip
-        elif kind == 2:
+        elif kind == OBS_MLP:
             mlp_hidden(qbar, mid, half, w1, cb, fs, xm, hm)
             mlp_terms(hm, wa, wb, a, b)
         fallbacks += close_loop(m, a, b, v, u_prev, solve, det_min, u, dhat, kk, rhs, lu, perm)
         # adapt (no update inside a dead zone)
-        hold = False
-        if rcode == 3:
-            big = 0.0
-            for i in range(n):
-                big = max(big, abs(r[i]))
-            hold = big < rpar
-        if kind != 0 and not hold:
+        hold = rcode == 3 and np.max(np.abs(r)) < rpar
+        if kind != OBS_NONE and not hold:
             for i in range(n):
                 s[i] = asat(b2[i] * r[i])
-            if kind == 1:
+            if kind == OBS_GRNN:
                 grnn_update(s, u, ts, b3, b4, diagonal, rcode, rpar, psi, chi, w_mn, w_m, norms)
             else:
                 mlp_update(s, u, ts, b3, b4, hg, fs, rcode, rpar, xm, hm, w1, cb, wa, wb, dhm,
                            norms)  # fmt: skip
-        for i in range(n):
-            u_prev[i] = u[i]
-            if u[i] > u_max:  # the clipped command (u_max: inf when there is none)
-                u[i] = u_max
-            elif u[i] < -u_max:
-                u[i] = -u_max
-            if faulty[k] and not stale_meas:
-                u[i] = u_sent[i]  # the command is lost: the drive keeps the last one
-            u_sent[i] = u[i]
-        # record and test the sample
-        for i in range(n):
+        u_prev[:] = u  # the unclipped command: the loop's delta^ of the next sample
+        command_stage(u, u_max, faulty[k] and not stale_meas, u_sent)
+        for i in range(n):  # record, then test the sample
             o_q[k, i], o_dq[k, i], o_e[k, i] = q[i], dq[i], e[i]
             o_r[k, i], o_u[k, i], o_dh[k, i] = r[i], u[i], dhat[i]
         o_w[k, 0], o_w[k, 1] = norms[0], norms[1]  # after the update (0: no observer)
-        for i in range(n):
-            if not math.isfinite(u[i]):
-                return sc_NONFINITE_U, k + 1, math.nan, fallbacks
-        val = outside_all(e, e_max)
-        if val != -1.0:
-            return sc_E_RANGE, k + 1, val, fallbacks
-        val = _outside2(o_w[k, 0], o_w[k, 1], w_max)
-        if val != -1.0:
-            return sc_W_RANGE, k + 1, val, fallbacks
-        if vel_on:
-            for i in range(n):
-                if not (math.isfinite(v_y[i]) and math.isfinite(v_prev[i])):
-                    return sc_NONFINITE_VEL, k + 1, math.nan, fallbacks
+        code, val = sample_check(u, e, norms[0], norms[1], e_max, w_max, vel_on, v_y, v_prev)
+        if code != 0:
+            return code, k + 1, val, fallbacks
         if k == nsam - 1:
             break
-        # advance the plant: the command delay line, then sub mj_steps with ctrl held
-        if d_cmd == 0:
-            applied[:] = u
-        else:
-            applied[:] = cmd[i_cmd]
-            cmd[i_cmd] = u
-            i_cmd = (i_cmd + 1) % d_cmd
-        for i in range(n):
-            ctrl[i] = applied[i]
-        mad_plant = p_before if t[k] < t_change else p_after
-        for _ in range(sub):
-            fstep(mad_plant, pdad)
-        for i in range(n):
-            q[i], dq[i] = qpos[i], qvel[i]
-        for i in range(len(warn)):
-            if warn[i] > 0:
-                return sc_MUJOCO_RESET, k + 1, math.nan, fallbacks
-        for i in range(n):
-            if not (math.isfinite(q[i]) and math.isfinite(dq[i])):
-                return sc_NONFINITE_STATE, k + 1, math.nan, fallbacks
-        val = outside_all(dq, dq_max)
-        if val != -1.0:
-            return sc_DQ_MAX, k + 1, val, fallbacks
+        model = p_before if t[k] < t_change else p_after
+        code, val = plant_stage(fstep, model, pdad, sub, u, cmd, d_cmd, st, ctrl, qpos, qvel,
+                                warn, q, dq, dq_max)  # fmt: skip
+        if code != 0:
+            return code, k + 1, val, fallbacks
     return 0, nsam, 0.0, fallbacks
 
 
