@@ -15,6 +15,7 @@ pytest.importorskip("pinocchio")
 pytest.importorskip("mujoco")
 
 from scararepro.report import build as report  # noqa: E402
+from scararepro.results.storage import read_metrics  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PANDA = ROOT / "configs" / "examples" / "panda.yaml"
@@ -108,6 +109,8 @@ def test_the_run_line_of_an_n_joint_arm_names_every_joint(cli, tmp_path):
     res = cli("run", ur5, "--out", tmp_path / "runs", "--set", "timing.T=0.05", "-k", "grnn")
     assert res.exit_code == 0, res.stderr
     line = next(s for s in res.stdout.splitlines() if s.startswith("grnn_smc: ok"))
+    m = read_metrics(tmp_path / "runs" / "ur5" / "grnn_smc")  # what computed it
+    assert (m["engine"], m["plant_engine"]) == ("numba", "mujoco")
     assert "max|e2|" in line and "max|e| over 6 joints 2.86 deg" in line  # e(0) = 0.05 rad
     sr = ROOT / "configs" / "paper" / "exp1-controllers.yaml"
     res = cli("run", sr, "--out", tmp_path / "runs", "--set", "timing.T=0.05", "-k", "grnn")

@@ -122,7 +122,8 @@ def sim_record(cfg: TrialConfig, result: SimResult, engine: str) -> dict[str, An
         **m,
         **weight_metrics(result.w_norms),
         "engine": engine,
-        "plant_engine": cfg.plant.engine,
+        # a described arm's true plant is always MuJoCo (docs/model.md 2.10)
+        "plant_engine": cfg.plant.engine if cfg.robot == "sr800" else "mujoco",
     }
     change = cfg.plant.payload.change
     if change is not None:
