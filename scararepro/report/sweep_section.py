@@ -442,7 +442,10 @@ def _chattering(df: pd.DataFrame, swept: Sequence[str], spec: SweepSpec, lost: n
     conds = _conditions(df, "saturation", swept)
     kw = {"conditions": conds, "unit": spec.analysis_unit, "lost": np.asarray(lost, bool),
           "pair_on": ["seed"]}  # fmt: skip
-    rows, more, fewer, label = [], [], [], ""
+    rows: list[list[str]] = []
+    more: list[str] = []  # joints where sat chatters more than a smooth saturation
+    fewer: list[str] = []
+    label = ""
     for col in _chatter_columns(df):
         joint = col.rsplit("u", 1)[1]
         for c in compare_levels(df, "saturation", col, **kw):  # type: ignore[arg-type]
