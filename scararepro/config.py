@@ -308,6 +308,36 @@ class Dynamics(_Model):
         return all(v is None for v in (self.a, self.b, self.d, self.viscous, self.coulomb))
 
 
+class EffectConfig(_Model):
+    """One added hardware effect of the true plant (``plant.effects``): ``kind`` names an
+    entry of ``scararepro.core.hardware.EFFECTS`` (a plugin's, docs/extending.md), and
+    ``options`` sets some of the options it declares (the others keep its defaults)."""
+
+    kind: str
+    options: dict[str, float | tuple[float, ...]] = {}
+
+    @model_validator(mode="after")
+    def _registered(self) -> EffectConfig:
+        from scararepro.core.hardware import EFFECTS
+
+        entry = EFFECTS.get(self.kind)
+        if entry is None:
+            raise ValueError(
+                f"unknown hardware effect {self.kind!r}; expected one of {sorted(EFFECTS)} "
+                "(a plugin registers one: docs/extending.md)"
+            )
+        _known_options(self.options, entry.options, f"hardware effect {self.kind!r}")
+        return self
+
+
+def _known_options(given: Mapping[str, Any], known: Mapping[str, Any] | None, what: str) -> None:
+    """ValueError for a key of ``given`` that ``known`` (an entry's options) lacks."""
+    for k in given:
+        if known is None or k not in known:
+            takes = f"takes {sorted(known)}" if known else "takes no options"
+            raise ValueError(f"{what} {takes}; got {k!r}{_did_you_mean(k, known or ())}")
+
+
 class PlantConfig(_Model):
     """The "true" plant. Inertia and friction start from eq. (4) and are modified here."""
 
@@ -335,6 +365,9 @@ class PlantConfig(_Model):
     engine: Literal["analytic", "mujoco"] = default_excluded("analytic")
     #: The true arm's a, b, d and friction before the scales above (null: eq. (4)'s).
     dynamics: Dynamics = optional_section(Dynamics())
+    #: Added hardware effects (plugins' ``hardware.register_effect``), applied in order by
+    #: the reference loop; none by default, and out of the config hash while none.
+    effects: tuple[EffectConfig, ...] = default_excluded(())
 
     @model_validator(mode="after")
     def _hardware_consistent(self) -> PlantConfig:
@@ -507,11 +540,25 @@ class ControllerConfig(_Model):
     robust: RobustAdaptation = optional_section(RobustAdaptation())
     #: The nominal model's a, b, d and friction (null: eq. (4)'s), apart from the plant's.
     nominal: Dynamics = optional_section(Dynamics())
+    #: A plugin observer's settings (its ``register_controller(options=...)``): the keys it
+    #: declares, filled with its defaults; empty for the built-in kinds (out of the hash).
+    options: dict[str, float | tuple[float, ...]] = default_excluded({})
 
     @field_validator("kind")
     @classmethod
     def _kind(cls, v: str) -> str:
         return _registered("CONTROLLERS", "controller kind", v)
+
+    @model_validator(mode="after")
+    def _options(self) -> ControllerConfig:
+        from scararepro.core.controllers import CONTROLLERS
+
+        known = CONTROLLERS[self.kind].options
+        _known_options(self.options, known, f"controller kind {self.kind!r}")
+        if known and set(known) - set(self.options):
+            full = {**known, **self.options}  # resolved: every option the observer reads
+            object.__setattr__(self, "options", full)
+        return self
 
     @field_validator("law_form")
     @classmethod
@@ -639,6 +686,19 @@ class RobotDescription(_Model):
         return str(self.urdf or self.mjcf or "")
 
 
+class PluginRef(_Model):
+    """A plugin a trial uses (:class:`scararepro.plugins.Plugin`), filled in by the loader
+    from the experiment file's ``plugins:`` and the installed plugins whose entries the
+    trial selects; part of the config hash (but for ``path``: a moved file keeps its hash)."""
+
+    source: Literal["entry_point", "module", "file"]
+    name: str
+    version: str | None = None
+    sha256: str | None = None
+    path: str | None = None
+    distribution: str | None = None
+
+
 class TrialConfig(_Model):
     name: str = Field(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f]+$")
     source: Literal["sim"] = "sim"
@@ -652,6 +712,9 @@ class TrialConfig(_Model):
     timing: TimingConfig = TimingConfig()
     metrics: MetricsConfig = MetricsConfig()
     faults: FaultsConfig = FaultsConfig()
+    #: The plugins this trial's computation uses (set by :func:`load_experiment`, not in
+    #: YAML); none by default, and out of the config hash while none.
+    plugins: tuple[PluginRef, ...] = default_excluded(())
 
     @model_validator(mode="after")
     def _sr800_shapes(self) -> TrialConfig:
@@ -703,6 +766,8 @@ class TrialConfig(_Model):
                 d["robot_sha256"] = file_sha256(str(description_file(self.robot)))
             except (OSError, ValueError):
                 d["robot_sha256"] = "missing"
+        for ref in d.get("plugins", ()):  # a plugin enters by its identity, not its place
+            ref.pop("path", None)
         blob = json.dumps(d, sort_keys=True).encode()
         return hashlib.sha256(blob).hexdigest()[:16]
 
@@ -1299,7 +1364,69 @@ def _resolve_robot(trial: AnyTrialConfig, file: Path) -> AnyTrialConfig:
     return trial.model_copy(update={"robot": robot})
 
 
-_TOP_KEYS = {"experiment", "description", "defaults", "trials", "sweep"}
+_TOP_KEYS = {"experiment", "description", "defaults", "trials", "sweep", "plugins"}
+
+
+def _controller_for(kind: str) -> ControllerConfig:
+    """The controller section a plugin observer's contract builds it from: the schema's
+    defaults with ``kind`` (and its options at their defaults)."""
+    return ControllerConfig(kind=kind)
+
+
+def load_plugins(data: Mapping, file: Path, lines: Mapping[tuple, int]) -> list[Any]:
+    """Load the installed plugins and those of the file's ``plugins:`` key (before any
+    trial is validated: the schema reads the registries); ConfigError (one line naming the
+    file and the key) if one cannot be loaded. Returns the ``plugins:`` ones, in order."""
+    from scararepro import plugins
+
+    try:
+        plugins.load_installed(_controller_for)
+    except plugins.PluginError as exc:
+        raise ConfigError(f"{file}: installed plugin ({plugins.GROUP}) {exc}") from None
+    items = data.get("plugins")
+    if items is None:
+        return []
+    if not isinstance(items, list) or not all(isinstance(i, str) for i in items):
+        raise ConfigError(
+            f"{file}: plugins{_at(lines, ('plugins',))}: expected a list of module names "
+            f"or .py files (relative to the config's folder), got {items!r}"[:300]
+        )
+    out = []
+    for i, spec in enumerate(items):
+        try:
+            out.append(plugins.load(spec, file.parent, _controller_for))
+        except plugins.PluginError as exc:
+            raise ConfigError(f"{file}: plugins[{i}]{_at(lines, ('plugins', i))}: {exc}") from None
+    return out
+
+
+def ensure_plugins(trial: TrialConfig) -> None:
+    """Load the plugins ``trial`` names that this process lacks (a worker's first trial)."""
+    from scararepro import plugins
+
+    try:
+        plugins.ensure(trial.plugins, _controller_for)
+    except plugins.PluginError as exc:
+        raise ConfigError(f"trial {trial.name!r}: plugins: {exc}") from None
+
+
+def plugin_refs(trial: AnyTrialConfig, named: list[Any]) -> tuple[PluginRef, ...]:
+    """The plugins ``trial`` uses: every one its file names (``named``), then each installed
+    one that registered an entry the trial selects by name (its saturation, the adaptation
+    signal's saturation, its controller kind, its hardware effects)."""
+    from scararepro import plugins
+
+    chosen = list(named)
+    if isinstance(trial, TrialConfig):
+        keys = [("saturation", trial.saturation.kind), ("controller", trial.controller.kind)]
+        keys.append(("saturation", trial.controller.adaptation_signal))
+        keys += [("effect", e.kind) for e in trial.plant.effects]
+        for r, n in keys:
+            p = plugins.origin(r, n)
+            if p is not None and p.source == "entry_point" and p not in chosen:
+                chosen.append(p)
+    fields = ("source", "name", "version", "sha256", "path", "distribution")
+    return tuple(PluginRef(**{k: getattr(p, k) for k in fields}) for p in chosen)
 
 
 def load_experiment(path: Path, overrides: list[str] | None = None) -> Experiment:
@@ -1334,6 +1461,7 @@ def load_experiment(path: Path, overrides: list[str] | None = None) -> Experimen
     defaults = data.get("defaults") or {}
     if not isinstance(defaults, dict):
         raise ConfigError(f"{file}: defaults{_at(lines, ('defaults',))}: expected a mapping")
+    named = load_plugins(data, path, lines)
     trials_raw = data.get("trials")
     if not isinstance(trials_raw, list) or not trials_raw:
         got = "missing" if "trials" not in data else f"got {trials_raw!r}"[:80]
@@ -1347,6 +1475,12 @@ def load_experiment(path: Path, overrides: list[str] | None = None) -> Experimen
         if not isinstance(t, dict):
             raise ConfigError(f"{file}: trials[{i}]{_at(lines, ('trials', i))}: expected a mapping")
         merged = _deep_merge(defaults, t)
+        if "plugins" in merged:
+            where = ("trials", i) if "plugins" in t else ("defaults",)
+            raise ConfigError(
+                f"{file}: {_fmt_path((*where, 'plugins'))}{_at(lines, (*where, 'plugins'))}: "
+                "plugins is a top-level key of the experiment file"
+            )
         origin = {k: ("defaults",) for k in defaults}
         origin.update({k: ("trials", i) for k in t})
         for k, v in sets:
@@ -1363,6 +1497,9 @@ def load_experiment(path: Path, overrides: list[str] | None = None) -> Experimen
                 key_origins=_key_origins(defaults, t, i, sets),
             )  # fmt: skip
             trial = _resolve_robot(trial, path)
+        refs = plugin_refs(trial, named)
+        if refs and isinstance(trial, TrialConfig):
+            trial = trial.model_copy(update={"plugins": refs})
         if trial.name in names:
             raise ConfigError(
                 f"{file}: trials[{i}].name{_at(lines, ('trials', i, 'name'))}: "

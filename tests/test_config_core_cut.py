@@ -12,7 +12,10 @@ import pytest
 
 CORE = Path(__file__).resolve().parents[1] / "scararepro" / "core"
 #: The core modules the layers put below scararepro.config.
-BELOW_CONFIG = ("controllers", "hardware", "mujoco_plant", "saturation", "model", "settings")
+BELOW_CONFIG = (
+    "contracts", "controllers", "hardware", "mujoco_plant", "saturation", "model", "settings",
+    "metric_registry",
+)  # fmt: skip
 
 
 def _imports(path: Path) -> set[str]:

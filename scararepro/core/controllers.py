@@ -27,7 +27,7 @@ reference loop only.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from itertools import product
 from typing import TYPE_CHECKING, Any, Protocol
@@ -379,6 +379,10 @@ class ControllerKind:
     engine_code : code of its implementation in the compiled loop (``engine.OBS_*``);
         None runs it on the reference loop only.
     description : one line.
+    options : for a kind without a section of ``ControllerConfig`` (a plugin's observer),
+        the settings it takes and their defaults: ``controller.options`` may set these
+        keys only, and the factory reads the merged values from ``cfg.options``. None:
+        it takes no ``controller.options``.
     """
 
     name: str
@@ -386,6 +390,7 @@ class ControllerKind:
     section: str | None
     engine_code: int | None
     description: str = ""
+    options: Mapping[str, Any] | None = None
 
 
 #: ``{kind: ControllerKind}``; add one with :func:`register_controller`.
@@ -398,11 +403,13 @@ def register_controller(
     section: str | None = None,
     engine_code: int | None = None,
     description: str = "",
+    options: Mapping[str, Any] | None = None,
 ) -> ControllerKind:
     """Add a controller kind (see :class:`ControllerKind`); refuses to overwrite one."""
     if name in CONTROLLERS:
         raise ValueError(f"controller kind {name!r} is already registered")
-    entry = ControllerKind(name, factory, section, engine_code, description)
+    opts = None if options is None else dict(options)
+    entry = ControllerKind(name, factory, section, engine_code, description, opts)
     CONTROLLERS[name] = entry
     return entry
 

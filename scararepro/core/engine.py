@@ -1256,7 +1256,11 @@ def check_supported(cfg: TrialConfig) -> Variants:
             obj = getattr(obj, k)
         if obj not in values:
             raise EngineUnsupported(f"config key {'.'.join(path)} = {obj!r} is not implemented")
-    for path in _unknown_paths(known_keys()):
+    if cfg.plant.effects:  # the added effects of plugins (hardware.EFFECTS) are Python code
+        kinds = ", ".join(repr(e.kind) for e in cfg.plant.effects)
+        raise EngineUnsupported(f"hardware effect {kinds} (plant.effects) is not compiled")
+    # ``plugins`` records the code a trial uses; what it registered is checked above
+    for path in _unknown_paths(known_keys() | {"plugins"}):
         off, value = _off_default(cfg, path)
         if off:
             raise EngineUnsupported(f"config key {'.'.join(path)} = {value!r} is not implemented")

@@ -22,7 +22,9 @@ this order; ``tests/test_engine.py`` holds the two equal.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -329,3 +331,79 @@ def stick_substep(q, dq, drive: Drive, u, s0: float, h: float, p: ArmParams, sp,
         left -= hc  # the rest of the step (0 only by rounding: then a step of length 0)
         s += hc
     return qn, vn
+
+
+# ----------------------------------------------------------------------------- registry
+class Effect(Protocol):
+    """One trial's instance of a registered hardware effect (:data:`EFFECTS`).
+
+    Both methods are called once per sample ``t`` [s] by the reference loop
+    (``sim.simulate``), in the order the ``plant.effects`` list gives: ``measure`` on the
+    angles and velocities the encoder reads (after ``plant.delay``'s measurement delay,
+    before noise and quantisation), ``command`` on the command the drive applies (after
+    the command delay). Each returns new arrays of the same shapes and never changes its
+    arguments; an effect that acts on one side returns the other unchanged.
+    """
+
+    def measure(self, q: np.ndarray, dq: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """What the controller receives of the sensed ``q`` [rad], ``dq`` [rad/s]."""
+        ...
+
+    def command(self, u: np.ndarray, t: float) -> np.ndarray:
+        """The torque the drive applies over the sample for the command ``u``."""
+        ...
+
+
+#: ``factory(options, ts, n) -> Effect``: ``options`` the entry's defaults updated with the
+#: config's (``{name: value}``), ``ts`` the sample time [s], ``n`` the number of joints.
+EffectFactory = Callable[[Mapping[str, Any], float, int], Effect]
+
+
+@dataclass(frozen=True)
+class HardwareEffect:
+    """A hardware effect added to the true plant by an entry of ``plant.effects``.
+
+    Attributes
+    ----------
+    name : its ``plant.effects[i].kind``.
+    factory : builds the trial's :class:`Effect` (:data:`EffectFactory`).
+    options : the options it takes and their defaults (``plant.effects[i].options`` may
+        set these keys only; the config validates them).
+    description : one line.
+
+    The built-in effects (``plant.actuator``, ``plant.delay``, ...) are config sections
+    the compiled engine implements; an entry here runs on the reference loop only
+    (``engine.check_supported`` declines it).
+    """
+
+    name: str
+    factory: EffectFactory
+    options: Mapping[str, Any]
+    description: str = ""
+
+
+#: ``{kind: HardwareEffect}``; add one with :func:`register_effect` (docs/extending.md).
+EFFECTS: dict[str, HardwareEffect] = {}
+
+
+def register_effect(
+    name: str,
+    factory: EffectFactory,
+    options: Mapping[str, Any] | None = None,
+    description: str = "",
+) -> HardwareEffect:
+    """Add a hardware effect (see :class:`HardwareEffect`); refuses to overwrite one."""
+    if name in EFFECTS:
+        raise ValueError(f"hardware effect {name!r} is already registered")
+    entry = HardwareEffect(name, factory, dict(options or {}), description)
+    EFFECTS[name] = entry
+    return entry
+
+
+def make_effects(effects, ts: float, n: int) -> list[Effect]:
+    """The :class:`Effect` of each ``plant.effects`` entry, in order (kinds validated)."""
+    out = []
+    for e in effects:
+        entry = EFFECTS[e.kind]
+        out.append(entry.factory({**entry.options, **dict(e.options)}, ts, n))
+    return out

@@ -37,6 +37,10 @@ def run(cfg: TrialConfig, engine: str = "auto", progress=None) -> tuple[SimResul
     """
     if engine not in ENGINES:
         raise ValueError(f"engine {engine!r}: expected one of {ENGINES}")
+    if cfg.plugins:  # a worker process (spawn, Dask) loads the trial's plugins itself
+        from scararepro.config import ensure_plugins
+
+        ensure_plugins(cfg)
     reason = None
     if engine != "reference":
         from scararepro.core import engine as eng

@@ -18,6 +18,9 @@ from __future__ import annotations
 import numpy as np
 
 from scararepro.config import MetricsConfig
+from scararepro.core.metric_registry import METRICS as METRICS
+from scararepro.core.metric_registry import Metric as Metric
+from scararepro.core.metric_registry import register_metric as register_metric
 
 #: Version of the metrics.json layout (``results.records``): bump it with the keys of
 #: :func:`compute`, which ``tests/test_metrics.py`` pins with it.
@@ -93,6 +96,9 @@ def compute(
     chatter_skip``: the amplitude of the high-frequency part of u relative to its maximum,
     the quantity of the paper's "about 10 %" claim (the 99th percentile, not the maximum,
     so that isolated switching events such as a payload step do not dominate).
+
+    Then one key per entry of :data:`METRICS` (an added metric), computed on the same ``t``,
+    ``e`` (in ``units``) and ``u``.
     """
     scale = 180.0 / np.pi if units == "deg" else 1.0
     e = e_rad * scale
@@ -125,6 +131,10 @@ def compute(
         umax = out[f"u{i}_max_abs"]
         amp = float(np.percentile(np.abs(hf[keep, j]), 99.0))
         out[f"chatter_pct_u{i}"] = 100.0 * amp / umax if umax else 0.0
+    for name, entry in METRICS.items():  # the added metrics (docs/extending.md)
+        if name in out:
+            raise ValueError(f"metric {name!r} (registered) would replace a built-in metric")
+        out[name] = float(entry.fn(t, e, u))
     return out
 
 

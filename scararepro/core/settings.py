@@ -10,7 +10,8 @@ two runs one way, at run time and in type checking.
 
 from __future__ import annotations
 
-from typing import Literal, Protocol
+from collections.abc import Mapping
+from typing import Any, Literal, Protocol
 
 
 class GainSettings(Protocol):
@@ -108,3 +109,5 @@ class ControllerSettings(Protocol):
     def robust(self) -> RobustSettings: ...
     @property
     def nominal(self) -> DynamicsSettings: ...
+    @property
+    def options(self) -> Mapping[str, Any]: ...  # a plugin observer's settings

@@ -261,9 +261,12 @@ def simulate(cfg: TrialConfig, progress=None) -> SimResult:
         vel = hw.VelocityEstimator(beta, ts, *plant.sensed())
     qm, dqm = q, dq
     u_sent = np.zeros(nj)
+    effects = hw.make_effects(cfg.plant.effects, ts, nj)  # added effects (plugins), in order
     for k in range(n):
         q, dq = plant.q, plant.dq
         seen = sensor_line.push(plant.sensed())  # what reaches the controller at k
+        for eff in effects:
+            seen = eff.measure(seen[0], seen[1], float(t[k]))
         if faulty[k] and stale_meas:
             if vel is not None:  # the controller keeps the last measurement it received
                 vel.missed()
@@ -290,6 +293,8 @@ def simulate(cfg: TrialConfig, progress=None) -> SimResult:
         if k == k_total:
             break
         applied = command_line.push(u)  # what the drive applies over this sample
+        for eff in effects:
+            applied = eff.command(applied, float(t[k]))
         plant.advance(applied, p_before if t[k] < t_change else p_after, ts, sub)
         code, val = plant.runaway()
         if code != sc.OK:

@@ -33,6 +33,23 @@ def identity(cfg: TrialConfig | LogTrialConfig, *, T: float, Ts: float) -> dict[
     }
 
 
+def used_plugins(cfg: TrialConfig | LogTrialConfig) -> list[dict[str, Any]]:
+    """The plugins behind a trial's record: those its config names (``cfg.plugins``) and
+    those that registered a metric it carries (:data:`scararepro.core.metrics.METRICS`)."""
+    from scararepro import plugins
+
+    out = [r.model_dump(mode="json") for r in getattr(cfg, "plugins", ())]
+    seen = {(r["source"], r["name"], r.get("path")) for r in out}
+    for name in metrics_mod.METRICS:
+        p = plugins.origin("metric", name)
+        if p is not None and (p.source, p.name, p.path) not in seen:
+            seen.add((p.source, p.name, p.path))
+            rec = p.record()
+            out.append({k: rec[k] for k in ("source", "name", "version", "sha256", "path",
+                                             "distribution")})  # fmt: skip
+    return out
+
+
 def _record(
     cfg: TrialConfig | LogTrialConfig,
     *,
@@ -45,6 +62,7 @@ def _record(
     reason: str | None = None,
     body: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
+    used = used_plugins(cfg)
     return {
         "schema_version": metrics_mod.METRICS_SCHEMA,
         "trial": cfg.name,
@@ -55,6 +73,7 @@ def _record(
         "complete": status == "ok",
         "seed": seed,
         **identity(cfg, T=T, Ts=Ts),
+        **({"plugins": used} if used else {}),
         **(body or {}),
     }
 

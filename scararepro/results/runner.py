@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from scararepro import plugins
 from scararepro.config import Experiment, TrialConfig
 from scararepro.core import loop
 from scararepro.results import records
@@ -137,6 +138,7 @@ def manifest(exp: Experiment, outcomes: list[TrialOutcome], wall: float, complet
         ],  # fmt: skip
         "complete": complete,
         "versions": package_versions(),
+        "plugins": [p.record() for p in plugins.loaded()],
         "scararepro": build_info(),
         "workdir_repository": workdir_repository(),
         "wall_time_s": round(wall, 3),
