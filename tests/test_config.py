@@ -203,7 +203,7 @@ def test_T_must_be_a_whole_number_of_samples(tmp_path):
 
 # --------------------------------------------------------------------------- issue 13
 # Every error path of the loader, with its whole one-line message written out by hand.
-TOP = "['defaults', 'description', 'experiment', 'sweep', 'trials']"
+TOP = "['defaults', 'description', 'experiment', 'plugins', 'sweep', 'trials']"
 
 
 def _message(tmp_path, text, overrides=None):

@@ -1,19 +1,36 @@
-"""One contract over the whole registry: every controller x every saturation."""
+"""One contract over each registry (scararepro.core.contracts), applied to every entry, and
+the oracles of the built-in controllers: every controller x every saturation.
+
+The contracts are the ones the plugin loader applies to a plugin's entries; each clause has
+its case where it must fail below. ``_Shadow`` is an independent re-implementation of the
+built-in observers only (``SHADOW_KINDS``): a new observer gets the registry contract, the
+determinism and seed tests, and needs its own oracle, not an edit here."""
 
 from __future__ import annotations
+
+import re
+import warnings
 
 import numpy as np
 import pytest
 from conftest import make_trial
 
-from scararepro.core.controllers import CONTROLLERS, SMC
+from scararepro.config import ControllerConfig
+from scararepro.core import contracts
+from scararepro.core.contracts import ContractError
+from scararepro.core.controllers import CONTROLLERS, SMC, NoObserver, register_controller
+from scararepro.core.hardware import EFFECTS, register_effect
+from scararepro.core.metric_registry import METRICS, Metric, register_metric
 from scararepro.core.model import bias, mass_matrix, nominal_params
-from scararepro.core.saturation import SATURATIONS
+from scararepro.core.saturation import SATURATIONS, Saturation
 from scararepro.core.sim import simulate
 from scararepro.core.trajectories import reference_range
 
 COMBOS = [(c, s) for c in sorted(CONTROLLERS) for s in sorted(SATURATIONS)]
 IDS = [f"{c}-{s}" for c, s in COMBOS]
+#: The kinds ``_Shadow`` re-implements (the built-in observers).
+SHADOW_KINDS = ("smc", "grnn", "mlp")
+SHADOW_COMBOS = [(c, s) for c, s in COMBOS if c in SHADOW_KINDS]
 DT = 1e-3  # [s]
 K = 200  # steps of the bounded-input sequence (0.2 s of adaptation)
 
@@ -130,7 +147,7 @@ class _Shadow:
         return u, dh
 
 
-@pytest.mark.parametrize(("kind", "sat"), COMBOS, ids=IDS)
+@pytest.mark.parametrize(("kind", "sat"), SHADOW_COMBOS, ids=[f"{c}-{s}" for c, s in SHADOW_COMBOS])
 @pytest.mark.parametrize("law_form", ["paper", "textbook"])
 def test_controller_contract(kind, sat, law_form):
     cfg, ctrl = _controller(kind, sat, law_form)
@@ -190,3 +207,225 @@ def test_noise_seed_changes_the_run_and_same_seed_repeats_it(kind, sat):
     for name in ("q", "dq", "e", "u", "delta_hat"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     assert not np.array_equal(a.e, c.e) and not np.array_equal(a.u, c.u)
+
+
+# ------------------------------------------------------------- the registries' contracts
+@pytest.mark.parametrize("name", sorted(SATURATIONS))
+def test_every_saturation_passes_the_saturation_contract(name):
+    contracts.check_saturation(SATURATIONS[name])
+
+
+@pytest.mark.parametrize("kind", sorted(CONTROLLERS))
+def test_every_controller_kind_passes_the_observer_contract(kind):
+    contracts.check_observer(CONTROLLERS[kind], ControllerConfig(kind=kind))
+
+
+@pytest.mark.parametrize("name", sorted(METRICS))
+def test_every_added_metric_passes_the_metric_contract(name):
+    contracts.check_metric(METRICS[name])
+
+
+@pytest.mark.parametrize("name", sorted(EFFECTS))
+def test_every_added_effect_passes_the_effect_contract(name):
+    contracts.check_effect(EFFECTS[name])
+
+
+_L = 1.0 - 1e-4  # a limit short of 1
+
+
+def _sat(fn, scalar=None):
+    return Saturation("bad", fn, scalar, "", 0)
+
+
+def _soft_sign(x):
+    return x / (1.0 + np.abs(x))
+
+
+@pytest.mark.parametrize(
+    ("fn", "scalar", "clause"),
+    [
+        (lambda x: np.tanh(2.0 * x), None, "slope at 0 is 2"),
+        (lambda x: np.tanh(x) * 1.5, None, "not bounded"),
+        (lambda x: np.tanh(x) * np.where(x > 0, 1.0, 0.999), None, "not odd"),
+        (lambda x: np.tanh(x) * np.exp(-1e-3 * x * x), None, "decreasing"),
+        (lambda x: np.clip(x, -1, 1)[: len(np.ravel(x)) // 2 + 1], None, "shape"),
+        (lambda x: np.where(np.isinf(x), np.sign(x), _L * np.tanh(x / _L)), None, "tend to 1"),
+        (lambda x: np.tanh(x), lambda x: float(np.tanh(x)) + 1e-12, "scalar("),
+        (lambda x: x * np.nan, None, "not finite"),
+        # the docs' example before issue 25: x / (1 + |x|) is nan at +-inf (inf / inf)
+        (_soft_sign, None, "s(-inf), s(inf) = nan, nan"),
+    ],
+    ids=["slope", "bound", "odd", "monotone", "shape", "limit", "scalar", "nan", "inf"],
+)
+def test_the_saturation_contract_fails_each_clause(fn, scalar, clause):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        with pytest.raises(ContractError, match=re.escape(clause)):
+            contracts.check_saturation(_sat(fn, scalar))
+
+
+def test_soft_sign_passes_once_its_infinities_are_handled():
+    """x / (1 + |x|) has a kink in s' at 0 (s(h)/h = 1 - h) and reaches 0.999 only at
+    x = 1e3: both are a saturation's right; only its nan at +-inf was a defect."""
+
+    def fn(x):
+        x = np.asarray(x, dtype=float)
+        with np.errstate(invalid="ignore"):
+            return np.where(np.isinf(x), np.sign(x), x / (1.0 + np.abs(x)))
+
+    contracts.check_saturation(_sat(fn))
+
+
+class _Obs:
+    """An observer with a defect chosen by ``bug``."""
+
+    count = 0
+
+    def __init__(self, bug):
+        self.bug, self.w = bug, np.zeros(2)
+        _Obs.count += 1
+        self.offset = _Obs.count if bug == "random" else 0
+
+    def terms(self, qbar):
+        if self.bug == "shape":
+            return np.zeros(3), np.zeros((2, 2))
+        if self.bug == "nan":
+            return np.full(2, np.nan), np.zeros((2, 2))
+        return self.w + self.offset, np.zeros((2, 2))
+
+    def update(self, s, qbar, u, dt):
+        if self.bug == "mutate":
+            s *= 2.0
+        self.w = self.w + dt * s
+
+    def weight_norms(self):
+        return (-1.0, 0.0) if self.bug == "negative" else (float(np.linalg.norm(self.w)), 0.0)
+
+
+@pytest.mark.parametrize(
+    ("bug", "clause"),
+    [
+        ("shape", "shape (3,), expected (2,)"),
+        ("nan", "not finite"),
+        ("mutate", "changed its arguments"),
+        ("random", "not deterministic"),
+        ("negative", "is negative"),
+    ],
+)
+def test_the_observer_contract_fails_each_clause(bug, clause):
+    from scararepro.core.controllers import ControllerKind
+
+    entry = ControllerKind("bad", lambda cfg, lo, hi: _Obs(bug), None, None)
+    with pytest.raises(ContractError, match=re.escape(clause)):
+        contracts.check_observer(entry, ControllerConfig())
+
+
+def test_the_observer_contract_fails_a_missing_method_and_a_raising_factory():
+    from scararepro.core.controllers import ControllerKind
+
+    entry = ControllerKind("bad", lambda cfg, lo, hi: object(), None, None)
+    with pytest.raises(ContractError, match="lacks the method"):
+        contracts.check_observer(entry, ControllerConfig())
+    entry = ControllerKind("bad", lambda cfg, lo, hi: 1 / 0, None, None)
+    with pytest.raises(ContractError, match="the factory raised ZeroDivisionError"):
+        contracts.check_observer(entry, ControllerConfig())
+
+
+@pytest.mark.parametrize(
+    ("fn", "clause"),
+    [
+        (lambda t, e, u: float("nan"), "returned nan"),
+        (lambda t, e, u: np.abs(e).sum(axis=0), "expected a float"),
+        (lambda t, e, u: True, "expected a float"),
+        (lambda t, e, u: float(np.random.default_rng().random()), "not deterministic"),
+        (lambda t, e, u: float(e.sort(axis=0) or 0.0), "changed its arguments"),
+        (lambda t, e, u: 1 / 0, "raised ZeroDivisionError"),
+    ],
+    ids=["nan", "array", "bool", "random", "mutate", "raise"],
+)
+def test_the_metric_contract_fails_each_clause(fn, clause):
+    with pytest.raises(ContractError, match=re.escape(clause)):
+        contracts.check_metric(Metric("bad", fn))
+
+
+def test_an_added_metric_passes_and_reaches_compute():
+    """A metric with a known value: the peak |u| of a command whose peak is known."""
+    from scararepro.core import metrics
+
+    entry = register_metric("_test_peak_u", lambda t, e, u: float(np.abs(u).max()), "1")
+    try:
+        contracts.check_metric(entry)
+        t = np.linspace(0.0, 1.0, 11)
+        u = np.zeros((11, 2))
+        u[4, 1] = -3.5
+        out = metrics.compute(t, np.zeros((11, 2)), u)
+        assert out["_test_peak_u"] == 3.5 == out["u2_max_abs"]
+    finally:
+        METRICS.pop("_test_peak_u", None)
+
+
+def test_an_added_metric_may_not_replace_a_built_in_one():
+    from scararepro.core import metrics
+
+    register_metric("IAE", lambda t, e, u: 0.0)
+    try:
+        with pytest.raises(ValueError, match="would replace a built-in metric"):
+            metrics.compute(np.linspace(0, 1, 3), np.zeros((3, 2)), np.zeros((3, 2)))
+    finally:
+        METRICS.pop("IAE", None)
+
+
+class _Eff:
+    count = 0
+
+    def __init__(self, bug):
+        self.bug = bug
+        _Eff.count += 1
+        self.k = _Eff.count
+
+    def measure(self, q, dq, t):
+        if self.bug == "pair":
+            return q
+        if self.bug == "mutate":
+            q += 1.0
+        return q, dq
+
+    def command(self, u, t):
+        if self.bug == "shape":
+            return u[:1]
+        if self.bug == "random":
+            return u + self.k
+        return u
+
+
+@pytest.mark.parametrize(
+    ("bug", "clause"),
+    [
+        ("pair", "must return the pair"),
+        ("mutate", "changed its arguments"),
+        ("shape", "shape (1,), expected (2,)"),
+        ("random", "not deterministic"),
+    ],
+)
+def test_the_effect_contract_fails_each_clause(bug, clause):
+    from scararepro.core.hardware import HardwareEffect
+
+    entry = HardwareEffect("bad", lambda opts, ts, n: _Eff(bug), {})
+    with pytest.raises(ContractError, match=re.escape(clause)):
+        contracts.check_effect(entry)
+    with pytest.raises(ContractError, match="expected a number"):
+        contracts.check_effect(HardwareEffect("bad", lambda o, ts, n: _Eff(""), {"x": "a"}))
+
+
+def test_registering_refuses_duplicates_in_every_registry():
+    with pytest.raises(ValueError, match="already registered"):
+        register_controller("grnn", lambda cfg, lo, hi: NoObserver())
+    entry = register_effect("_test_fx", lambda o, ts, n: _Eff(""), {"a": 1.0})
+    try:
+        contracts.check_effect(entry)
+        with pytest.raises(ValueError, match="already registered"):
+            register_effect("_test_fx", lambda o, ts, n: _Eff(""))
+    finally:
+        EFFECTS.pop("_test_fx", None)
+    with pytest.raises(ValueError, match="identifier"):
+        register_metric("a b", lambda t, e, u: 0.0)

@@ -25,6 +25,14 @@ from scararepro.core.controllers import CONTROLLERS
 from scararepro.core.saturation import SATURATIONS
 from scararepro.core.sim import simulate as ref_simulate
 
+#: The registry entries the kernel compiles (an observer with an ``engine_code``, a
+#: saturation with a scalar form): a plugin's other entries run on the reference loop only
+#: (``engine.check_supported`` declines them; tests/test_plugins.py).
+COMPILED_KINDS = sorted(k for k, e in CONTROLLERS.items() if e.engine_code is not None)
+COMPILED_SATURATIONS = sorted(n for n, e in SATURATIONS.items() if e.scalar is not None)
+#: The compiled observers that adapt weights (a settings section of their own).
+ADAPTIVE_KINDS = [k for k in COMPILED_KINDS if CONTROLLERS[k].section is not None]
+
 IAE_RTOL = 1e-12  # the engine contract; see the module docstring
 SERIES_ATOL = 1e-10  # absolute, on O(1) quantities; see the module docstring
 T_SHORT = 0.6  # [s]: 600 samples, long enough for the observer and the clipping to act
@@ -63,8 +71,8 @@ def assert_equivalent(cfg, rtol=0.0):
 # ------------------------------------------------------------------ registry contract
 @pytest.mark.parametrize("loop", ["solve", "previous"])
 @pytest.mark.parametrize("law_form", ["paper", "textbook"])
-@pytest.mark.parametrize("sat", sorted(SATURATIONS))
-@pytest.mark.parametrize("kind", sorted(CONTROLLERS))
+@pytest.mark.parametrize("sat", COMPILED_SATURATIONS)
+@pytest.mark.parametrize("kind", COMPILED_KINDS)
 def test_every_controller_and_saturation_matches_reference(kind, sat, law_form, loop):
     assert_equivalent(
         cfg_of(
@@ -136,7 +144,7 @@ OPTIONS = {
 }  # fmt: skip
 
 
-@pytest.mark.parametrize("kind", ["grnn", "mlp"])
+@pytest.mark.parametrize("kind", ADAPTIVE_KINDS)
 @pytest.mark.parametrize("option", sorted(OPTIONS))
 def test_every_option_matches_reference(option, kind):
     from conftest import deep_update
@@ -163,7 +171,7 @@ HARDWARE_ALL = {
 
 
 @pytest.mark.parametrize("target", ["measurement", "command"])
-@pytest.mark.parametrize("kind", ["smc", "grnn", "mlp"])
+@pytest.mark.parametrize("kind", COMPILED_KINDS)
 def test_all_hardware_options_with_faults_match_reference(kind, target):
     from conftest import deep_update
 
@@ -212,7 +220,7 @@ STICK_OPTIONS = {
 }  # fmt: skip
 
 
-@pytest.mark.parametrize("kind", ["smc", "grnn", "mlp"])
+@pytest.mark.parametrize("kind", COMPILED_KINDS)
 @pytest.mark.parametrize("option", sorted(STICK_OPTIONS))
 def test_stick_friction_matches_reference(option, kind):
     """The compiled stick-slip plant against hardware.stick_substep, events and all.
@@ -551,7 +559,7 @@ def mujoco_cfg(kind: str, option: str):
 
 
 @needs_mujoco
-@pytest.mark.parametrize("kind", ["smc", "grnn", "mlp"])
+@pytest.mark.parametrize("kind", COMPILED_KINDS)
 @pytest.mark.parametrize("option", sorted(MUJOCO_OPTIONS))
 def test_mujoco_plant_matches_reference(option, kind):
     """The kernel's MuJoCo branch against sim._TruePlant's (MujocoArm): the same mj_step on

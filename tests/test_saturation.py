@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from scararepro.core import saturation
+from scararepro.core import contracts, saturation
 from scararepro.core.saturation import SATURATIONS, register
 
 NAMES = sorted(SATURATIONS)
@@ -38,22 +38,29 @@ def test_monotone_non_decreasing(name, x, y):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_unit_slope_at_zero(name):
-    # central difference: s(h) - s(-h) = 2h s'(0) + O(h^3) for the smooth ones; sat is
-    # exactly linear on |x| <= 1. With h = 1e-6 the truncation error is ~h^2 = 1e-12.
+    # s(h) / h -> s'(0) = 1, with |s(h)/h - 1| <= C h / 2 for |s''| <= C near 0 (and = h
+    # for a kink in s' at 0, as x / (1 + |x|)): contracts.SLOPE_TOL at contracts.SLOPE_H
     s = SATURATIONS[name]
-    h = 1e-6
-    slope = float(s(np.array(h)) - s(np.array(-h))) / (2 * h)
-    assert slope == pytest.approx(1.0, abs=1e-9)
+    for h in (contracts.SLOPE_H, -contracts.SLOPE_H):
+        assert float(s(np.array(h))) / h == pytest.approx(1.0, abs=contracts.SLOPE_TOL)
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_large_and_infinite_inputs(name):
     s = SATURATIONS[name]
-    x = np.array([1e3, 1e154, 1e155, 1e300, np.finfo(float).max, np.inf])
+    x = np.array([1e154, 1e155, contracts.LIMIT_X, np.finfo(float).max, np.inf])
     for sign in (1.0, -1.0):
         y = s(sign * x)
         assert np.all(np.isfinite(y)), f"{name}: {y}"
-        np.testing.assert_allclose(y, sign, atol=1e-6, err_msg=f"{name} does not tend to +-1")
+        np.testing.assert_allclose(
+            y, sign, atol=contracts.LIMIT_TOL, err_msg=f"{name} does not tend to +-1"
+        )
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_every_entry_passes_the_registry_contract(name):
+    """The contract the plugin loader applies to a plugin's saturation (core/contracts.py)."""
+    contracts.check_saturation(SATURATIONS[name])
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -307,7 +307,7 @@ def run(
             only = select_names([t.name for t in exp.trials], trial or [], pattern)
         except SelectionError as exc:
             fail(f"{config}: {exc}")
-    _pre_run(config, exp.trials, only)  # the same check with or without --dry-run
+    _pre_run(config, exp.trials, only, engine.value)  # the same with or without --dry-run
     logs = _check_logs(exp, strict, only)  # every log validated before anything is written
     if dry_run:  # (a log that run would refuse is refused here too)
         from scararepro.cli.console import print_dry_run
@@ -426,13 +426,15 @@ def compare(
         typer.echo(f"report written to {written}")
 
 
-def _pre_run(file: Path | None, trials, only: list[str] | None = None) -> None:
+def _pre_run(
+    file: Path | None, trials, only: list[str] | None = None, engine: str = "auto"
+) -> None:
     """The results layer's one pre-run check (:func:`scararepro.results.prerun.check_trials`)
     on the selected trials: exit 2 with its line; print its plausibility warnings."""
     from scararepro.results.prerun import PreRunError, check_trials, plausibility_warnings
 
     try:
-        check_trials(file, trials, only)
+        check_trials(file, trials, only, engine)
     except PreRunError as exc:
         fail(str(exc))
     for w in plausibility_warnings(file, trials, only):
@@ -599,7 +601,7 @@ def sweep(
     except ConfigError as exc:
         fail(str(exc))
         return
-    _pre_run(spec, [t.config for t in sw.trials])
+    _pre_run(spec, [t.config for t in sw.trials], engine=engine.value)
     _writable_dir("--out", out)
     try:
         ex = make_executor(

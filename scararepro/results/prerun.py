@@ -53,16 +53,30 @@ def _selected(trials: Iterable[Any], only: Sequence[str] | None) -> list[Any]:
     return [c for c in trials if only is None or c.name in only]
 
 
-def check_trials(file: Any, trials: Iterable[Any], only: Sequence[str] | None = None) -> None:
+def check_trials(
+    file: Any, trials: Iterable[Any], only: Sequence[str] | None = None, engine: str = "auto"
+) -> None:
     """Raise :class:`PreRunError` for the first selected trial that cannot run.
 
     ``only`` names the selected trials (``run --trial`` / ``-k``); None selects all. Trials
-    with the same plant, timing and reference are checked once.
+    with the same plant, timing and reference are checked once. With ``engine="numba"``
+    every selected trial must be one the compiled engine runs
+    (:func:`scararepro.core.engine.unsupported_reason`: a plugin's observer or hardware
+    effect, a described arm, ... are not), so that none fails half-way through a run.
     """
     seen: set[str] = set()
     for cfg in _selected(trials, only):
         if getattr(cfg, "source", "sim") != "sim":
             continue
+        if engine == "numba":
+            from scararepro.core.engine import unsupported_reason
+
+            why = unsupported_reason(cfg)
+            if why:
+                raise PreRunError(
+                    f"{file}: trial {cfg.name!r}: --engine numba: {why} "
+                    "(--engine auto runs it on the reference loop)"
+                )
         key = repr((cfg.plant, cfg.timing.T, cfg.timing.Ts, cfg.timing.substeps, cfg.trajectory))
         if key in seen:
             continue
