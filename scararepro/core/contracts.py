@@ -31,6 +31,7 @@ scararepro.core.contracts.ContractError: saturation 'half': slope at 0 is 0.5, e
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -289,10 +290,13 @@ def check(registry: str, entry: Any, controller_for: Callable[[str], ControllerS
     ``controller_for(kind)`` gives the controller section an observer is built from (the
     schema's defaults with ``kind``); only the ``controller`` contract calls it.
     """
-    if registry == "controller":
-        check_observer(entry, controller_for(entry.name))
-    else:
-        CHECKED[registry](entry)
+    # the contract reports a nan or inf itself: numpy's warnings about it are noise here
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        if registry == "controller":
+            check_observer(entry, controller_for(entry.name))
+        else:
+            CHECKED[registry](entry)
 
 
 #: The contract of each registry a plugin may add to (``controller`` takes a settings
