@@ -1,5 +1,6 @@
-"""docs/extending.md holds: a saturation is one file, an observer its module + its section,
-and adding either leaves the stored config hashes of every other config unchanged."""
+"""docs/extending.md holds: a saturation is one file (here imported by the caller; as a plugin
+in tests/test_plugins.py), an observer in the package its module + its section, and adding
+either leaves the stored config hashes of every other config unchanged."""
 
 from __future__ import annotations
 
@@ -25,11 +26,15 @@ EXP1_HASHES = {
     "mlp_smc": "4367b918f784744a",
 }
 
-TOY = '''"""A toy saturation, all in one file: x / (1 + |x|)."""
+TOY = '''"""A toy saturation, all in one file: x / (1 + |x|) (+-1 at +-inf)."""
+import math
+
 from scararepro.core.saturation import register
 
 
 def soft_sign(x: float) -> float:
+    if math.isinf(x):
+        return math.copysign(1.0, x)
     return x / (1.0 + abs(x))
 
 
