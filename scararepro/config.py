@@ -156,13 +156,55 @@ class CartesianLissajous(_Model):
     posture: tuple[float, ...] | None = Field(default=None, exclude_if=lambda v: v is None)
 
 
+def _known_options(given: Mapping[str, Any], known: Mapping[str, Any] | None, what: str) -> None:
+    """ValueError for a key of ``given`` that ``known`` (an entry's options) lacks."""
+    for k in given:
+        if known is None or k not in known:
+            takes = f"takes {sorted(known)}" if known else "takes no options"
+            raise ValueError(f"{what} {takes}; got {k!r}{_did_you_mean(k, known or ())}")
+
+
+class PluginTrajectory(_Model):
+    """A reference of a plugin (``scararepro.core.trajectory_registry.TRAJECTORIES``):
+    ``space`` names it, ``options`` sets some of the options it declares (the others keep
+    its defaults; the resolved config lists them all). SR-800 only (two joints)."""
+
+    space: str
+    options: dict[str, float | tuple[float, ...]] = {}
+    initial_error: JointVec = (0.0, 0.0)
+    initial_velocity_error: JointVec = (0.0, 0.0)
+
+    @model_validator(mode="after")
+    def _registered(self) -> PluginTrajectory:
+        from scararepro.core.trajectory_registry import TRAJECTORIES
+
+        entry = TRAJECTORIES.get(self.space)
+        if entry is None:
+            known = ["joint", "cartesian", *sorted(TRAJECTORIES)]
+            raise ValueError(
+                f"unknown trajectory space {self.space!r}{_did_you_mean(self.space, known)}; "
+                f"expected one of {known} (a plugin registers others: docs/extending.md)"
+            )
+        _known_options(self.options, entry.options, f"trajectory {self.space!r}")
+        if set(entry.options) - set(self.options):
+            object.__setattr__(self, "options", {**entry.options, **self.options})
+        return self
+
+    def __hash__(self) -> int:  # a key of the reference cache (scenario.reference_arrays)
+        return hash(self.model_dump_json())
+
+
 def _space_tag(v: Any) -> Any:
-    """Discriminator of a trajectory; a mapping without ``space`` is a joint trajectory."""
-    return v.get("space", "joint") if isinstance(v, dict) else getattr(v, "space", "joint")
+    """Discriminator of a trajectory; a mapping without ``space`` is a joint trajectory, a
+    space other than ``joint`` and ``cartesian`` a plugin's."""
+    space = v.get("space", "joint") if isinstance(v, dict) else getattr(v, "space", "joint")
+    return space if space in ("joint", "cartesian") else "plugin"
 
 
 Trajectory = Annotated[
-    Annotated[JointLissajous, Tag("joint")] | Annotated[CartesianLissajous, Tag("cartesian")],
+    Annotated[JointLissajous, Tag("joint")]
+    | Annotated[CartesianLissajous, Tag("cartesian")]
+    | Annotated[PluginTrajectory, Tag("plugin")],
     Discriminator(_space_tag),
 ]
 
@@ -328,14 +370,6 @@ class EffectConfig(_Model):
             )
         _known_options(self.options, entry.options, f"hardware effect {self.kind!r}")
         return self
-
-
-def _known_options(given: Mapping[str, Any], known: Mapping[str, Any] | None, what: str) -> None:
-    """ValueError for a key of ``given`` that ``known`` (an entry's options) lacks."""
-    for k in given:
-        if known is None or k not in known:
-            takes = f"takes {sorted(known)}" if known else "takes no options"
-            raise ValueError(f"{what} {takes}; got {k!r}{_did_you_mean(k, known or ())}")
 
 
 class PlantConfig(_Model):
@@ -719,6 +753,11 @@ class TrialConfig(_Model):
     @model_validator(mode="after")
     def _sr800_shapes(self) -> TrialConfig:
         if self.robot != "sr800":
+            if isinstance(self.trajectory, PluginTrajectory):
+                raise ValueError(
+                    f"trajectory.space {self.trajectory.space!r}: a plugin's reference is for "
+                    "the SR-800 (two joints), not for robot: descriptions"
+                )
             return self
         g = self.controller.gains
         for k in ("alpha", "xi"):
@@ -738,7 +777,9 @@ class TrialConfig(_Model):
             )
         trj = self.trajectory
         keys: tuple[str, ...] = ("initial_error", "initial_velocity_error")
-        if isinstance(trj, JointLissajous):
+        if isinstance(trj, PluginTrajectory):
+            pass
+        elif isinstance(trj, JointLissajous):
             keys = ("centre", "amplitude", "omega", "phase", *keys)
         else:
             for k in ("height", "posture"):
@@ -1413,7 +1454,7 @@ def ensure_plugins(trial: TrialConfig) -> None:
 def plugin_refs(trial: AnyTrialConfig, named: list[Any]) -> tuple[PluginRef, ...]:
     """The plugins ``trial`` uses: every one its file names (``named``), then each installed
     one that registered an entry the trial selects by name (its saturation, the adaptation
-    signal's saturation, its controller kind, its hardware effects)."""
+    signal's saturation, its controller kind, its hardware effects, its trajectory)."""
     from scararepro import plugins
 
     chosen = list(named)
@@ -1421,6 +1462,7 @@ def plugin_refs(trial: AnyTrialConfig, named: list[Any]) -> tuple[PluginRef, ...
         keys = [("saturation", trial.saturation.kind), ("controller", trial.controller.kind)]
         keys.append(("saturation", trial.controller.adaptation_signal))
         keys += [("effect", e.kind) for e in trial.plant.effects]
+        keys.append(("trajectory", getattr(trial.trajectory, "space", "joint")))
         for r, n in keys:
             p = plugins.origin(r, n)
             if p is not None and p.source == "entry_point" and p not in chosen:

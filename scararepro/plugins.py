@@ -1,8 +1,8 @@
 """Loading user code: the ``scararepro.plugins`` entry points and a config's ``plugins:`` key.
 
 A plugin is a Python module that registers entries in the registries (a saturation, a
-controller kind, a metric, a hardware effect: :data:`REGISTRIES`) when it is imported. Two
-ways to load one, as the ecosystem does (pytest, Sphinx):
+controller kind, a metric, a hardware effect, a reference trajectory: :data:`REGISTRIES`)
+when it is imported. Two ways to load one, as the ecosystem does (pytest, Sphinx):
 
 * **installed**: a distribution declares an entry point in the group :data:`GROUP`
   (``[project.entry-points."scararepro.plugins"] my = "my_pkg.sat"``); every one is loaded
@@ -44,6 +44,7 @@ from scararepro.core.hardware import EFFECTS
 from scararepro.core.metric_registry import METRICS
 from scararepro.core.saturation import SATURATIONS
 from scararepro.core.settings import ControllerSettings
+from scararepro.core.trajectory_registry import TRAJECTORIES
 from scararepro.digest import file_sha256
 
 #: The entry-point group of installed plugins.
@@ -57,6 +58,7 @@ REGISTRIES: dict[str, dict[str, Any]] = {
     "controller": CONTROLLERS,  # type: ignore[dict-item]
     "metric": METRICS,  # type: ignore[dict-item]
     "effect": EFFECTS,  # type: ignore[dict-item]
+    "trajectory": TRAJECTORIES,  # type: ignore[dict-item]
 }
 
 #: ``controller_for(kind)``: the controller section an observer's contract builds it from.
@@ -161,8 +163,8 @@ def _import_and_check(
         _roll_back(added, module)
         raise PluginError(
             f"{what}: registered nothing (expected a register call: saturation.register, "
-            "controllers.register_controller, metrics.register_metric or "
-            "hardware.register_effect)"
+            "controllers.register_controller, metrics.register_metric, "
+            "hardware.register_effect or trajectory_registry.register_trajectory)"
         )
     for r, n in added:
         try:

@@ -14,7 +14,7 @@ CORE = Path(__file__).resolve().parents[1] / "scararepro" / "core"
 #: The core modules the layers put below scararepro.config.
 BELOW_CONFIG = (
     "contracts", "controllers", "hardware", "mujoco_plant", "saturation", "model", "settings",
-    "metric_registry",
+    "metric_registry", "trajectory_registry",
 )  # fmt: skip
 
 

@@ -25,6 +25,7 @@ from scararepro.core.model import bias, mass_matrix, nominal_params
 from scararepro.core.saturation import SATURATIONS, Saturation
 from scararepro.core.sim import simulate
 from scararepro.core.trajectories import reference_range
+from scararepro.core.trajectory_registry import TRAJECTORIES, TrajectoryKind
 
 COMBOS = [(c, s) for c in sorted(CONTROLLERS) for s in sorted(SATURATIONS)]
 IDS = [f"{c}-{s}" for c, s in COMBOS]
@@ -231,6 +232,49 @@ def test_every_added_effect_passes_the_effect_contract(name):
 
 
 _L = 1.0 - 1e-4  # a limit short of 1
+
+
+@pytest.mark.parametrize("name", sorted(TRAJECTORIES))
+def test_every_added_trajectory_passes_the_trajectory_contract(name):
+    contracts.check_trajectory(TRAJECTORIES[name])
+
+
+def test_the_built_in_references_pass_the_trajectory_contract():
+    """The contract is the one the schema's own references obey (joint and Cartesian)."""
+    from scararepro.config import CartesianLissajous, JointLissajous
+    from scararepro.core.trajectories import reference
+
+    for trj in (JointLissajous(), CartesianLissajous(space="cartesian")):
+        contracts.check_trajectory(
+            TrajectoryKind(trj.space, lambda t, o, trj=trj: reference(trj, t), {})
+        )
+
+
+def _lissajous(t, options, dq_factor=1.0, ddq_sign=1.0):
+    t = np.asarray(t)[:, None]
+    w = np.array([1.0, 2.0])
+    return np.sin(w * t), dq_factor * w * np.cos(w * t), -ddq_sign * w * w * np.sin(w * t)
+
+
+@pytest.mark.parametrize(
+    ("fn", "clause"),
+    [
+        (lambda t, o: _lissajous(t, o, dq_factor=0.5), "dq is not the derivative"),
+        (lambda t, o: _lissajous(t, o, ddq_sign=-1.0), "ddq is not the derivative"),
+        (lambda t, o: _lissajous(t, o)[:2], "must return the triple"),
+        (lambda t, o: tuple(x[:, :1] for x in _lissajous(t, o)), "expected ("),
+        (lambda t, o: tuple(x / (t[:, None] > 3) for x in _lissajous(t, o)), "not finite"),
+        (lambda t, o: tuple(x + np.random.default_rng().random() for x in _lissajous(t, o)),
+         "not deterministic"),
+        (lambda t, o: (t.__setitem__(0, -1.0) or _lissajous(t, o)), "changed its argument"),
+    ],
+    ids=["dq", "ddq", "triple", "shape", "nan", "random", "mutate"],
+)  # fmt: skip
+def test_the_trajectory_contract_fails_each_clause(fn, clause):
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        with pytest.raises(ContractError, match=re.escape(clause)):
+            contracts.check_trajectory(TrajectoryKind("bad", fn, {}))
 
 
 def _sat(fn, scalar=None):

@@ -29,7 +29,9 @@ from scararepro.core.saturation import SATURATIONS
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "extending.md"
 OFFSET = (0.01, -0.02)  # [rad] the encoder offset of the effect's trial
+GOAL, MOVE_S = (0.3, 1.5), 0.25  # [rad], [s] the minimum-jerk move of the reference's trial
 T = 0.4  # [s]
+NAMES = ("sat", "obs", "fx", "trj")
 
 
 def doc_plugin() -> str:
@@ -48,6 +50,10 @@ def _experiment(folder: Path, named: bool) -> Path:
             "name": "fx",
             "controller": {"kind": "smc"},
             "plant": {"effects": [{"kind": "encoder_offset", "options": {"offset": OFFSET}}]},
+        },
+        {
+            "name": "trj",
+            "trajectory": {"space": "min_jerk", "options": {"goal": GOAL, "duration": MOVE_S}},
         },
     ]
     path = write_experiment(folder / "toys.yaml", trials, {"timing": {"T": T}}, name="toys")
@@ -75,7 +81,7 @@ def _trial(out: Path, name: str) -> tuple[dict, pd.DataFrame]:
 def _check_oracles(out: Path) -> dict[str, dict]:
     """Each entry's oracle on the stored series; returns the metrics of every trial."""
     got = {}
-    for name in ("sat", "obs", "fx"):
+    for name in NAMES:
         m, s = _trial(out, name)
         assert m["status"] == "ok", m
         u = s[["u1", "u2"]].to_numpy()
@@ -97,6 +103,13 @@ def _check_oracles(out: Path) -> dict[str, dict]:
     true_e = s[["q1", "q2"]].to_numpy() - s[["q1_ref", "q2_ref"]].to_numpy()
     np.testing.assert_allclose(s[["e1", "e2"]].to_numpy() - true_e, np.tile(OFFSET, (len(s), 1)),
                                rtol=0, atol=1e-14)  # fmt: skip
+    _, s = _trial(out, "trj")
+    # the reference: from the default start (0, 1.2) to GOAL, reached at MOVE_S and held
+    ref = s[["q1_ref", "q2_ref"]].to_numpy()
+    held = s["t"].to_numpy() >= MOVE_S
+    assert held.sum() > 100 and np.array_equal(ref[0], [0.0, 1.2])
+    np.testing.assert_allclose(ref[held], np.tile(GOAL, (held.sum(), 1)), rtol=0, atol=1e-15)
+    assert np.all(s.loc[held, ["dq1_ref", "dq2_ref"]].to_numpy() == 0.0)
     return got
 
 
@@ -111,17 +124,20 @@ def _check_engines(folder: Path, pythonpath: Path | None) -> None:
         assert res.returncode == 0, res.stderr
         runs[engine] = _check_oracles(out)
     ref, auto = runs["reference"], runs["auto"]
-    assert [auto[n]["engine"] for n in ("sat", "obs", "fx")] == ["numba", "reference", "reference"]
-    assert auto["sat"]["IAE"] == pytest.approx(ref["sat"]["IAE"], rel=1e-12, abs=0)
+    engines = [auto[n]["engine"] for n in NAMES]
+    assert engines == ["numba", "reference", "reference", "numba"]
+    for n in ("sat", "trj"):
+        assert auto[n]["IAE"] == pytest.approx(ref[n]["IAE"], rel=1e-12, abs=0)
     for n in ("obs", "fx"):  # the same loop and code: the same numbers, bit for bit
         assert auto[n]["IAE"] == ref[n]["IAE"] and auto[n]["config_hash"] == ref[n]["config_hash"]
     # numba: the saturation runs compiled; a trial it cannot run is refused before any runs
     out = folder / "runs-numba"
-    res = _scararepro(["run", cfg, "--out", out, "--engine", "numba", "--trial", "sat"], folder,
-                      pythonpath)  # fmt: skip
+    args = ["run", cfg, "--out", out, "--engine", "numba", "--trial", "sat", "--trial", "trj"]
+    res = _scararepro(args, folder, pythonpath)
     assert res.returncode == 0, res.stderr
-    m, _ = _trial(out, "sat")
-    assert m["engine"] == "numba" and m["IAE"] == auto["sat"]["IAE"]
+    for n in ("sat", "trj"):
+        m, _ = _trial(out, n)
+        assert m["engine"] == "numba" and m["IAE"] == auto[n]["IAE"]
     res = _scararepro(["run", cfg, "--out", folder / "runs-refused", "--engine", "numba"], folder,
                       pythonpath)  # fmt: skip
     assert res.returncode == 2 and "Traceback" not in res.stderr
@@ -145,6 +161,7 @@ def test_the_docs_example_plugin_named_by_the_config_runs_on_every_engine(tmp_pa
     assert rec["sha256"] == file_sha256(tmp_path / "my_plugin.py")
     assert sorted(rec["registered"]) == [
         "controller:bias", "effect:encoder_offset", "metric:u_peak", "saturation:soft_sign",
+        "trajectory:min_jerk",
     ]  # fmt: skip
     m, _ = _trial(tmp_path / "runs-auto", "obs")
     assert [p["sha256"] for p in m["plugins"]] == [rec["sha256"]]
@@ -181,7 +198,7 @@ def test_the_docs_example_plugin_as_an_installed_entry_point_runs_on_every_engin
     )  # fmt: skip
     # each trial's record names the installed plugin whose entry it selects (or whose metric
     # it carries)
-    for n in ("sat", "obs", "fx"):
+    for n in NAMES:
         m, _ = _trial(work / "runs-auto", n)
         assert [(p["source"], p["version"]) for p in m["plugins"]] == [("entry_point", "0.3.1")]
 
@@ -301,8 +318,15 @@ def test_a_bad_plugin_is_one_line_exit_2_and_leaves_no_entry(
          r"controller kind 'grnn' takes no options; got 'leak'"),
         ({"plugins": ["./my_plugin.py"]},
          r"trials\[0\]\.plugins \(line \d+\): plugins is a top-level key"),
+        ({"trajectory": {"space": "min_jrk"}},
+         r"unknown trajectory space 'min_jrk'; did you mean 'min_jerk'\?"),
+        ({"trajectory": {"space": "min_jerk", "options": {"goal": [1, 2], "speed": 1}}},
+         r"trajectory 'min_jerk' takes \['duration', 'goal', 'start'\]; got 'speed'"),
+        ({"trajectory": {"space": "min_jerk"}, "robot": {"urdf": "arm.urdf"}},
+         r"a plugin's reference is for the SR-800"),
     ],
-    ids=["effect-kind", "effect-option", "observer-option", "builtin-option", "trial-level"],
+    ids=["effect-kind", "effect-option", "observer-option", "builtin-option", "trial-level",
+         "trajectory-space", "trajectory-option", "trajectory-robot"],
 )  # fmt: skip
 def test_plugin_keys_of_a_trial_are_validated(tmp_path, clean_plugins, trial, message):
     (tmp_path / "my_plugin.py").write_text(doc_plugin(), encoding="utf-8")

@@ -14,7 +14,9 @@ seed, no hypothesis) and fast (milliseconds), so it can run at load time.
 * :func:`check_metric`: a finite float of a trial's samples, deterministic, inputs left
   alone;
 * :func:`check_effect`: the :class:`~scararepro.core.hardware.Effect` protocol with its
-  shapes, finite values, inputs left alone, and determinism.
+  shapes, finite values, inputs left alone, and determinism;
+* :func:`check_trajectory`: ``(q, dq, ddq)`` of shape (N, 2), finite, the derivatives
+  consistent, deterministic, ``t`` left alone.
 
 Examples
 --------
@@ -42,6 +44,7 @@ from scararepro.core.hardware import HardwareEffect
 from scararepro.core.metric_registry import Metric
 from scararepro.core.saturation import Saturation
 from scararepro.core.settings import ControllerSettings
+from scararepro.core.trajectory_registry import TrajectoryKind
 
 
 class ContractError(ValueError):
@@ -284,6 +287,51 @@ def check_effect(entry: HardwareEffect) -> None:
             raise _fail(what, f"not deterministic: two effects built alike differ at sample {k}")
 
 
+#: The trajectory contract's grid: 0 .. 6 s at 1 ms.
+TRJ_T, TRJ_H = 6.0, 1e-3
+#: ``|central difference - derivative| <= TRJ_RTOL (1 + max|derivative|)``: the central
+#: difference of step h is off by ``h^2 / 6 max|x'''|``; for a reference of frequency w that
+#: is ``(h w)^2 / 6`` relative, 1.7e-3 at w = 100 rad/s (16 Hz, beyond what the arm tracks).
+#: A wrong derivative (a missing factor, a sign) is off by O(1).
+TRJ_RTOL = 2e-3
+
+
+def check_trajectory(entry: TrajectoryKind) -> None:
+    """Raise :class:`ContractError` unless ``entry.fn(t, options)`` (at its default options)
+    returns ``(q, dq, ddq)`` of shape (N, 2), finite, with ``dq`` and ``ddq`` the time
+    derivatives of ``q`` and ``dq`` (central differences, :data:`TRJ_RTOL`), the same twice,
+    leaving ``t`` alone; and works on one sample (``t`` of shape (1,))."""
+    what = f"trajectory {entry.name!r}"
+    t = np.arange(int(round(TRJ_T / TRJ_H)) + 1) * TRJ_H
+    t_in = t.copy()
+    outs = []
+    for tt in (t, t, t[:1]):
+        try:
+            got = entry.fn(tt, dict(entry.options))
+        except Exception as exc:
+            raise _fail(what, f"raised {type(exc).__name__}: {exc}") from None
+        if not isinstance(got, tuple) or len(got) != 3:
+            raise _fail(what, "must return the triple (q, dq, ddq)")
+        shape = (len(tt), N_JOINTS)
+        names = ("q", "dq", "ddq")
+        outs.append([_finite_shaped(what, n, x, shape) for n, x in zip(names, got, strict=True)])
+    if not np.array_equal(t, t_in):
+        raise _fail(what, "changed its argument t")
+    if not all(np.array_equal(a, b) for a, b in zip(outs[0], outs[1], strict=True)):
+        raise _fail(what, "not deterministic: two calls on the same t differ")
+    q, dq, ddq = outs[0]
+    for name, x, dx in (("dq", q, dq), ("ddq", dq, ddq)):
+        fd = (x[2:] - x[:-2]) / (2 * TRJ_H)
+        err = float(np.abs(fd - dx[1:-1]).max())
+        tol = TRJ_RTOL * (1.0 + float(np.abs(dx).max()))
+        if err > tol:
+            raise _fail(
+                what,
+                f"{name} is not the derivative: off by {err:.3g} (tolerance {tol:.3g}) "
+                "against the central difference",
+            )
+
+
 def check(registry: str, entry: Any, controller_for: Callable[[str], ControllerSettings]) -> None:
     """The contract of ``registry`` (:data:`CHECKED`) applied to ``entry``.
 
@@ -305,4 +353,5 @@ CHECKED: dict[str, Callable[[Any], None]] = {
     "saturation": check_saturation,
     "metric": check_metric,
     "effect": check_effect,
+    "trajectory": check_trajectory,
 }

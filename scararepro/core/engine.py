@@ -1259,8 +1259,9 @@ def check_supported(cfg: TrialConfig) -> Variants:
     if cfg.plant.effects:  # the added effects of plugins (hardware.EFFECTS) are Python code
         kinds = ", ".join(repr(e.kind) for e in cfg.plant.effects)
         raise EngineUnsupported(f"hardware effect {kinds} (plant.effects) is not compiled")
-    # ``plugins`` records the code a trial uses; what it registered is checked above
-    for path in _unknown_paths(known_keys() | {"plugins"}):
+    # ``plugins`` records the code a trial uses (what it registered is checked above); a
+    # plugin's reference reaches the kernel as arrays on the sample grid, as a built-in one
+    for path in _unknown_paths(known_keys() | {"plugins", "trajectory.options"}):
         off, value = _off_default(cfg, path)
         if off:
             raise EngineUnsupported(f"config key {'.'.join(path)} = {value!r} is not implemented")

@@ -22,6 +22,7 @@ from scararepro.config import (
     MAX_SAMPLES,
     CartesianLissajous,
     JointLissajous,
+    PluginTrajectory,
     TimingConfig,
     TrialConfig,
     joint_vector,
@@ -254,6 +255,7 @@ def robot_setup(cfg: TrialConfig) -> RobotSetup | None:
             trj: JointLissajous | CartesianLissajous = cfg.trajectory.vectors(n)
         else:
             c = cfg.trajectory
+            assert isinstance(c, CartesianLissajous)  # a plugin's reference: SR-800 only
             if c.posture is None:
                 raise ValueError(
                     f"trajectory.posture: a Cartesian path needs the IK's starting posture "
@@ -473,7 +475,7 @@ def fault_mask(cfg: TrialConfig, n: int) -> np.ndarray:
     return mask
 
 
-Trajectory = JointLissajous | CartesianLissajous
+Trajectory = JointLissajous | CartesianLissajous | PluginTrajectory
 
 
 #: Reference arrays kept per process (see :func:`reference_arrays`): at most this many,

@@ -23,7 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from scararepro.config import CartesianLissajous, JointLissajous
+from scararepro.config import CartesianLissajous, JointLissajous, PluginTrajectory
+from scararepro.core.trajectory_registry import TRAJECTORIES
 
 
 def _ramp(t: np.ndarray, trj: JointLissajous | CartesianLissajous) -> tuple[np.ndarray, ...]:
@@ -100,7 +101,9 @@ def _cartesian(trj: CartesianLissajous, t: np.ndarray) -> tuple[np.ndarray, np.n
     return q, dq, ddq
 
 
-def unreachable(trj: JointLissajous | CartesianLissajous, T: float, Ts: float) -> str | None:
+def unreachable(
+    trj: JointLissajous | CartesianLissajous | PluginTrajectory, T: float, Ts: float
+) -> str | None:
     """Why a Cartesian reference cannot be tracked over ``[0, T]`` sampled at ``Ts``, or None.
 
     The tip must stay in the annulus ``|l1 - l2| <= |p| <= l1 + l2`` [m] and off the
@@ -134,23 +137,35 @@ def unreachable(trj: JointLissajous | CartesianLissajous, T: float, Ts: float) -
 
 
 def reference(
-    trj: JointLissajous | CartesianLissajous, t: np.ndarray
+    trj: JointLissajous | CartesianLissajous | PluginTrajectory, t: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(q_ref, dq_ref, ddq_ref)`` at times ``t`` [s], each shape (len(t), 2)."""
+    """``(q_ref, dq_ref, ddq_ref)`` at times ``t`` [s], each shape (len(t), 2).
+
+    A plugin's reference (``trajectory.space`` registered in
+    :data:`~scararepro.core.trajectory_registry.TRAJECTORIES`) is its function's arrays."""
     t = np.atleast_1d(np.asarray(t, dtype=float))
+    if isinstance(trj, PluginTrajectory):
+        q, dq, ddq = TRAJECTORIES[trj.space].fn(t, trj.options)
+        return (np.asarray(q, dtype=float), np.asarray(dq, dtype=float),
+                np.asarray(ddq, dtype=float))  # fmt: skip
     if isinstance(trj, CartesianLissajous):
         return _cartesian(trj, t)
     return _lissajous(t, trj)
 
 
 def reference_range(
-    trj: JointLissajous | CartesianLissajous, T: float, n: int = 2001
+    trj: JointLissajous | CartesianLissajous | PluginTrajectory, T: float, n: int = 2001
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per-coordinate ``(lo, hi)`` of ``[q1, q2, dq1, dq2]`` over the reference.
 
     The window is ``[0, max(T, 2 pi / w_min)]`` (``w_min`` the slowest nonzero frequency), so
-    a trial shorter than one period gets the same observer scaling as a long one.
+    a trial shorter than one period gets the same observer scaling as a long one; a
+    plugin's reference, which has no frequency, over ``[0, T]``.
     """
+    if isinstance(trj, PluginTrajectory):
+        q, dq, _ = reference(trj, np.linspace(0.0, T, n))
+        x = np.hstack([q, dq])
+        return x.min(axis=0), x.max(axis=0)
     w = np.abs(np.asarray(trj.omega, dtype=float))
     w = w[w > 0]
     span = max(T, float(2.0 * np.pi / w.min())) if w.size else T
