@@ -315,9 +315,13 @@ def ensure(refs: Iterable[Any], controller_for: ControllerFor) -> None:
     for ref in refs:
         if ref.source == "file":
             if f"file:{ref.path}" not in _LOADED:
-                got = load_file(ref.path, Path("/"), controller_for)
-                if got.sha256 != ref.sha256:
+                try:
+                    same = file_sha256(ref.path) == ref.sha256
+                except OSError as exc:
+                    raise PluginError(f"{ref.path}: cannot read ({_reason(exc)})") from None
+                if not same:
                     raise PluginError(f"{ref.path}: changed since the trial was configured")
+                load_file(ref.path, Path("/"), controller_for)
         elif ref.source == "module":
             if f"module:{ref.name}" not in _LOADED:
                 load_module(ref.name, controller_for)

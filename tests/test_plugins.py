@@ -346,3 +346,29 @@ def test_observer_options_are_resolved_with_their_defaults(tmp_path, clean_plugi
     a, b = load_experiment(cfg).trials
     assert a.controller.options == {"leak": 0.0} and b.controller.options == {"leak": 0.5}
     assert a.config_hash() != b.config_hash()
+
+
+def test_a_spawned_worker_loads_the_trials_plugins_itself(tmp_path, clean_plugins):
+    """A worker started without the parent's imports (spawn, as a Dask worker) gets the
+    trial (its plugins' paths and hashes inside) and loads them before simulating."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from scararepro.core import loop
+
+    (tmp_path / "my_plugin.py").write_text(doc_plugin(), encoding="utf-8")
+    exp = load_experiment(_experiment(tmp_path, named=True))
+    cfg = next(t for t in exp.trials if t.name == "obs").model_copy(
+        update={"timing": exp.trials[0].timing.model_copy(update={"T": 0.05})}
+    )
+    here, _ = loop.run(cfg, "reference")
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        there, used = pool.submit(loop.run, cfg, "reference").result(timeout=300)
+    assert used == "reference"
+    np.testing.assert_array_equal(there.delta_hat, here.delta_hat)
+    assert np.abs(here.delta_hat).max() > 0
+    # a plugin file changed since the trial was configured is refused there, in one line
+    (tmp_path / "my_plugin.py").write_text(doc_plugin() + "\n# edited\n", encoding="utf-8")
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        with pytest.raises(ConfigError, match=r"changed since the trial was configured"):
+            pool.submit(loop.run, cfg, "reference").result(timeout=300)
