@@ -341,3 +341,5 @@ def forget(plugin: Plugin) -> None:
         sys.modules.pop(f"scararepro_plugin_{stem}_{plugin.sha256[:12]}", None)
     elif plugin.source == "module":
         sys.modules.pop(plugin.name, None)
+    else:  # an entry point: ``module`` or ``module:attr``
+        sys.modules.pop(plugin.spec.split(":")[0].strip(), None)

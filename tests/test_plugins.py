@@ -23,7 +23,7 @@ import pytest
 from conftest import write_experiment
 
 from scararepro import plugins
-from scararepro.config import ConfigError, load_experiment
+from scararepro.config import ConfigError, ControllerConfig, load_experiment
 from scararepro.core.saturation import SATURATIONS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -265,6 +265,30 @@ def test_entry_points_load_at_config_load_and_can_be_disabled(tmp_path, monkeypa
     assert [(p.source, p.name, p.version) for p in trial.plugins] == [
         ("entry_point", "toys", "0.3.1")
     ]
+    # a trial that selects none of its entries: not in its hash (its metric is recorded in
+    # metrics.json, not hashed: docs/extending.md), the hash it had without the plugin
+    plain = write_experiment(tmp_path / "plain.yaml", [{"name": "a"}])
+    (p_trial,) = load_experiment(plain).trials
+    assert p_trial.plugins == ()
+    monkeypatch.setenv(plugins.DISABLE_ENV, "1")
+    assert load_experiment(plain).trials[0].config_hash() == p_trial.config_hash()
+
+
+def test_a_broken_installed_plugin_is_one_line_naming_the_entry_point(
+    tmp_path, monkeypatch, cli, clean_plugins
+):
+    site = tmp_path / "site"
+    _install(site, "import numpy\nraise ImportError('needs libfoo')\n")
+    monkeypatch.syspath_prepend(str(site))
+    cfg = write_experiment(tmp_path / "e.yaml", [{"name": "a"}])
+    res = cli("run", cfg, "--out", tmp_path / "runs")
+    assert res.exit_code == 2 and "Traceback" not in res.stderr
+    (line,) = res.stderr.strip().splitlines()
+    assert line == (
+        f"error: {cfg}: installed plugin (scararepro.plugins) entry point 'toys' "
+        "(scararepro_toys) of scararepro-toys 0.3.1: import failed: ImportError: needs libfoo"
+    )
+    assert "scararepro_toys" not in sys.modules
 
 
 BROKEN_SAT = """from scararepro.core.saturation import register
@@ -372,3 +396,30 @@ def test_a_spawned_worker_loads_the_trials_plugins_itself(tmp_path, clean_plugin
     with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
         with pytest.raises(ConfigError, match=r"changed since the trial was configured"):
             pool.submit(loop.run, cfg, "reference").result(timeout=300)
+
+
+#: docs/extending.md's table rows whose count is one plugin file, and the registry each adds to.
+ONE_FILE_ROWS = {
+    "a saturation": "saturation",
+    "an observer": "controller",
+    "a metric": "metric",
+    "a reference trajectory": "trajectory",
+    "a hardware effect of the true plant": "effect",
+}
+
+
+def test_the_docs_file_counts_are_what_the_example_needs(tmp_path, clean_plugins):
+    """The table says 1 file for each of these; the example is that one file, and loading it
+    (no edit of the package) adds one entry to each registry, each passing its contract."""
+    table = {}
+    for row in DOC.read_text(encoding="utf-8").splitlines():
+        m = re.match(r"\| (a [^|]+?|an [^|]+?)\s+\| \*\*(\d+)\*\*: ([^|]*)\|", row)
+        if m:
+            table[m.group(1)] = (int(m.group(2)), m.group(3))
+    for name in ONE_FILE_ROWS:
+        count, what = table[name]
+        assert count == 1 and "a plugin file" in what, (name, table[name])
+    (tmp_path / "my_plugin.py").write_text(doc_plugin(), encoding="utf-8")
+    plugin = plugins.load("./my_plugin.py", tmp_path, lambda k: ControllerConfig(kind=k))
+    added = sorted(item.split(":")[0] for item in plugin.registered)
+    assert added == sorted(ONE_FILE_ROWS.values())
