@@ -174,17 +174,24 @@ class PluginTrajectory(_Model):
     initial_error: JointVec = (0.0, 0.0)
     initial_velocity_error: JointVec = (0.0, 0.0)
 
+    @field_validator("space")
+    @classmethod
+    def _known_space(cls, v: str) -> str:
+        from scararepro.core.trajectory_registry import TRAJECTORIES
+
+        if v not in TRAJECTORIES:
+            known = ["joint", "cartesian", *sorted(TRAJECTORIES)]
+            raise ValueError(
+                f"unknown trajectory space {v!r}{_did_you_mean(v, known)}; expected one of "
+                f"{known} (a plugin registers others: docs/extending.md)"
+            )
+        return v
+
     @model_validator(mode="after")
     def _registered(self) -> PluginTrajectory:
         from scararepro.core.trajectory_registry import TRAJECTORIES
 
-        entry = TRAJECTORIES.get(self.space)
-        if entry is None:
-            known = ["joint", "cartesian", *sorted(TRAJECTORIES)]
-            raise ValueError(
-                f"unknown trajectory space {self.space!r}{_did_you_mean(self.space, known)}; "
-                f"expected one of {known} (a plugin registers others: docs/extending.md)"
-            )
+        entry = TRAJECTORIES[self.space]
         _known_options(self.options, entry.options, f"trajectory {self.space!r}")
         if set(entry.options) - set(self.options):
             object.__setattr__(self, "options", {**entry.options, **self.options})
@@ -1189,7 +1196,8 @@ def _describe(err: Mapping[str, Any], model: type[BaseModel] | None = None) -> s
 def _clean_loc(loc: tuple) -> tuple:
     # pydantic adds union/discriminator tags such as 'joint' / 'cartesian' / 'tuple[...]'
     tags = {
-        "joint", "cartesian", "function-after[_nonneg_pair(), union[float,tuple[float,float]]]",
+        "joint", "cartesian", "plugin",
+        "function-after[_nonneg_pair(), union[float,tuple[float,float]]]",
         "function-after[_nonneg_pair(), union[float,tuple[float,...]]]",
     }  # fmt: skip
     return tuple(

@@ -251,7 +251,7 @@ TRIAL = "experiment: e\ntrials:\n  - name: a\n"
 @pytest.mark.parametrize(
     ("section", "message"),
     [
-        ("trajectory: {space: polar}", "trajectory.space (line 4): got 'polar'; expected one of 'joint', 'cartesian'"),  # noqa: E501
+        ("trajectory: {space: polar}", "trajectory.space (line 4): Value error, unknown trajectory space 'polar'; expected one of ['joint', 'cartesian'] (a plugin registers others: docs/extending.md) (got 'polar')"),  # noqa: E501
         ("trajectory: {amplitud: [1, 2]}", "trajectory.amplitud (line 4): unknown key; did you mean 'amplitude'?"),  # noqa: E501
         ("trajectory: {amplitude: [-1, 1]}", "trajectory.amplitude[0] (line 4): Input should be greater than or equal to 0 (got -1)"),  # noqa: E501
         ("trajectory: {space: cartesian, amplitude: [-1, 1]}", "trajectory.amplitude[0] (line 4): Input should be greater than or equal to 0 (got -1)"),  # noqa: E501

@@ -216,6 +216,9 @@ KNOWN_KEYS = frozenset(
         "trajectory.link_lengths", "trajectory.omega", "trajectory.phase",
         "trajectory.smooth_start", "trajectory.space", "faults.rate", "faults.hold_samples",
         "faults.target", "faults.seed",
+        # the plugins a trial uses (what they register is checked in check_supported), and
+        # a plugin reference's options: it reaches the kernel as arrays on the sample grid
+        "plugins", "trajectory.options",
     }
 )  # fmt: skip
 
@@ -224,6 +227,8 @@ KNOWN_KEYS = frozenset(
 #: reference loop and says so (``result.extra["engine_fallback"]``), ``numba`` refuses.
 REFERENCE_ONLY: frozenset[str] = frozenset(
     {"robot", "trajectory.posture", "trajectory.height"}  # a described arm (docs/model.md 2.10)
+    # Python objects of plugins: a hardware effect, an observer's settings (docs/extending.md)
+    | {"plant.effects", "controller.options"}
 )
 
 
@@ -1259,9 +1264,7 @@ def check_supported(cfg: TrialConfig) -> Variants:
     if cfg.plant.effects:  # the added effects of plugins (hardware.EFFECTS) are Python code
         kinds = ", ".join(repr(e.kind) for e in cfg.plant.effects)
         raise EngineUnsupported(f"hardware effect {kinds} (plant.effects) is not compiled")
-    # ``plugins`` records the code a trial uses (what it registered is checked above); a
-    # plugin's reference reaches the kernel as arrays on the sample grid, as a built-in one
-    for path in _unknown_paths(known_keys() | {"plugins", "trajectory.options"}):
+    for path in _unknown_paths(known_keys()):
         off, value = _off_default(cfg, path)
         if off:
             raise EngineUnsupported(f"config key {'.'.join(path)} = {value!r} is not implemented")
