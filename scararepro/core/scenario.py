@@ -22,6 +22,7 @@ from scararepro.config import (
     MAX_SAMPLES,
     CartesianLissajous,
     JointLissajous,
+    PluginTrajectory,
     TimingConfig,
     TrialConfig,
     joint_vector,
@@ -254,6 +255,7 @@ def robot_setup(cfg: TrialConfig) -> RobotSetup | None:
             trj: JointLissajous | CartesianLissajous = cfg.trajectory.vectors(n)
         else:
             c = cfg.trajectory
+            assert isinstance(c, CartesianLissajous)  # a plugin's reference: SR-800 only
             if c.posture is None:
                 raise ValueError(
                     f"trajectory.posture: a Cartesian path needs the IK's starting posture "
@@ -306,10 +308,23 @@ def robot_problem(cfg: TrialConfig) -> str | None:
     ):
         if getattr(pc, key) != getattr(default, key):
             return f"plant.{key}: {why}"
+    if not pc.dynamics.is_off():
+        return "plant.dynamics: eq. (4)'s SR-800 numbers; a description gives its own inertias"
+    if not cfg.controller.nominal.is_off():  # (model_coriolis: a description's is consistent)
+        return (
+            "controller.nominal: the SR-800's nominal numbers; a described arm's nominal model "
+            "is Pinocchio on its description (docs/model.md 2.10); leave it out"
+        )
     if not pc.elasticity.is_off():
-        return "plant.elasticity is not built for robot descriptions; leave it off"
+        return (
+            "plant.elasticity is not built for robot descriptions (a two-mass joint needs a "
+            "motor DOF per joint in the MuJoCo model); leave it off"
+        )
     if pc.friction.stick is not None:
-        return "plant.friction.stick: a robot's dry friction is MuJoCo's frictionloss; leave it out"
+        return (
+            "plant.friction.stick: a robot's dry friction is MuJoCo's frictionloss, which "
+            "sticks below its level: set robot.plant.frictionloss instead"
+        )
     if pc.actuator.rate_limit is not None:
         return "plant.actuator.rate_limit has no MuJoCo actuator; leave it null"
     try:
@@ -473,7 +488,7 @@ def fault_mask(cfg: TrialConfig, n: int) -> np.ndarray:
     return mask
 
 
-Trajectory = JointLissajous | CartesianLissajous
+Trajectory = JointLissajous | CartesianLissajous | PluginTrajectory
 
 
 #: Reference arrays kept per process (see :func:`reference_arrays`): at most this many,

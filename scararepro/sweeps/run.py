@@ -15,7 +15,6 @@ trials are retried. One writer holds a sweep folder at a time (the folder lock).
 
 from __future__ import annotations
 
-import functools
 import json
 import math
 import re
@@ -121,15 +120,19 @@ def table_row(st: SweepTrial, metrics: Mapping[str, Any]) -> dict[str, Any]:
     return row
 
 
-@functools.cache
 def _metric_patterns() -> frozenset[str]:
-    """The names of :func:`scararepro.core.metrics.compute`'s numbers, joints as ``#``."""
+    """The names of :func:`scararepro.core.metrics.compute`'s numbers, joints as ``#``
+    (the built-in ones, and the registered metrics by name)."""
     import numpy as np
 
-    from scararepro.core.metrics import compute
+    from scararepro.core.metrics import METRICS, compute
 
     z = np.zeros((2, 2))
-    return frozenset(re.sub(r"\d+", "#", k) for k in compute(np.array([0.0, 1.0]), z, z))
+    try:
+        names = set(compute(np.array([0.0, 1.0]), z, z))
+    except Exception:  # a registered metric that cannot take two zero samples
+        names = set()
+    return frozenset(re.sub(r"\d+", "#", k) for k in names | set(METRICS))
 
 
 def _is_metric(column: str) -> bool:
