@@ -8,6 +8,7 @@ import time
 
 import pandas as pd
 import pytest
+from conftest import REPO
 from test_sweep import write_spec
 
 from scararepro.cli.console import EXIT_CLUSTER
@@ -403,3 +404,34 @@ def test_the_cli_silences_distributed_unless_verbose(monkeypatch, tmp_path, cli,
     )
     r = cli(*args)
     assert r.exit_code == 3 and not client_log.isEnabledFor(logging.CRITICAL)
+
+
+def test_a_private_dask_cluster_starts_and_closes_without_warnings(cli, tmp_path):
+    """Issue 25.7: ``--executor dask`` without an address, on a machine where another
+    cluster holds the dashboard's default port 8787 (held here if free): stderr holds the
+    progress and the summary line, no warning (it said "Port 8787 is already in use")."""
+    import socket
+
+    pytest.importorskip("distributed")
+    held = socket.socket()
+    try:
+        held.bind(("127.0.0.1", 8787))
+        held.listen()
+    except OSError:  # taken already: the case itself
+        pass
+    spec = tmp_path / "tiny.yaml"
+    spec.write_text(
+        f"base: {REPO / 'configs/paper/exp2-saturations.yaml'}\ndefaults:\n  timing: {{T: 0.1}}\n"
+        "sweep:\n  name: tiny\n  grid: {controller.gains.b2: [2.0]}\n  replicates: 1\n",
+        encoding="utf-8",
+    )
+    try:
+        r = cli("sweep", spec, "--executor", "dask", "--workers", "1", "--engine", "reference",
+                "--out", tmp_path / "runs")  # fmt: skip
+    finally:
+        held.close()
+    assert r.exit_code == 0, r.stderr
+    assert "warn" not in r.stderr.lower() and "Traceback" not in r.stderr, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert lines[-1].startswith("tiny: 3 trials (3 run, 0 stored): ok 3"), lines
+    assert all(x.startswith("tiny: ") for x in lines), lines

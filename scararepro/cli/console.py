@@ -304,7 +304,7 @@ def run_with_progress(
         console=err, disable=not show or plain, transient=False,
     )  # fmt: skip
     state = {"diverged": 0, "errors": 0, "ran": 0, "done": 0, "t0": time.perf_counter(),
-             "n": 0, "shown": time.perf_counter()}  # fmt: skip
+             "n": 0, "shown": time.perf_counter(), "shown_n": -1}  # fmt: skip
 
     def plain_line() -> None:
         dt = time.perf_counter() - state["t0"]
@@ -317,6 +317,7 @@ def run_with_progress(
             file=sys.stderr, flush=True,
         )  # fmt: skip
         state["shown"] = time.perf_counter()
+        state["shown_n"] = state["n"]
 
     task = progress.add_task(sw.name, total=len(sw.trials), rate="", diverged=0, errors=0)
 
@@ -362,8 +363,8 @@ def run_with_progress(
             )  # fmt: skip
         finally:
             progress.stop()
-            if plain and state["n"]:
-                plain_line()
+            if plain and state["n"] and state["shown_n"] != state["n"]:
+                plain_line()  # the last state, unless just printed
     except KeyboardInterrupt:
         err.print("interrupted: finished trials are kept in sweep.parquet; run again to resume")
         return None, 130

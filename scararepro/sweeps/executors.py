@@ -457,9 +457,12 @@ class DaskExecutor:
             if address is None:
                 import logging
 
+                # no dashboard, and its HTTP server on a free port: with the default
+                # (8787) a second cluster on the machine warned "Port 8787 is already in use"
                 self._cluster = distributed.LocalCluster(
                     n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                    processes=True, host="127.0.0.1", dashboard_address=None,
+                    processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                    scheduler_kwargs={"dashboard": False},
                     silence_logs=logging.WARNING if library_logs else logging.CRITICAL + 1,
                 )  # fmt: skip
                 self.address = str(self._cluster.scheduler_address)
