@@ -8,6 +8,7 @@ no override, shows the paper's printed numbers in Tables 1-2.
 from __future__ import annotations
 
 import csv
+import re
 from pathlib import Path
 
 import pytest
@@ -147,3 +148,35 @@ def test_reproduce_runs_experiments_studies_report_and_check(cli, tmp_path):
     assert (runs / "tiny" / "sweep.parquet").is_file()
     assert (root / "reports" / "index.html").is_file()
     assert "all" in res.stdout and "report files present" in res.stdout
+
+
+#: Files the docs cite that a make target writes (not in the repository until it runs).
+_WRITTEN_BY_MAKE = {"benchmarks/results.json"}  # make bench
+#: A path of the source repository that an installed package does not have.
+_REPO_ONLY = re.compile(r"(?<![\w/.])((?:tests|benchmarks|\.ci)/[\w./-]*\w)")
+
+
+def test_shipped_configs_point_to_no_file_a_pip_user_lacks():
+    """Issue 25.7: the configs ``init`` writes name no file of tests/, benchmarks/ or .ci/
+    (the example's sample log says how to remake it with the scararepro command)."""
+    bad = [(rel, m) for rel in packaged.packaged_files("configs")
+           if rel.endswith((".yaml", ".yml"))
+           for m in _REPO_ONLY.findall(packaged.packaged(f"configs/{rel}").read_text())]  # fmt: skip
+    assert not bad, bad
+
+
+def test_shipped_docs_name_repository_files_that_exist_and_say_where_they_are():
+    """The packaged docs may cite the checkout's tests and benchmarks (how a number was
+    checked), but every path they cite exists, and each doc that cites one says, under its
+    title, that those files are in the source repository, not the installed package."""
+    for rel in packaged.packaged_files("docs"):
+        text = packaged.packaged(f"docs/{rel}").read_text(encoding="utf-8")
+        cited = {m.split("::")[0].rstrip(".") for m in _REPO_ONLY.findall(text)}
+        missing = [c for c in cited - _WRITTEN_BY_MAKE
+                   if not (REPO / c).exists() and not any(REPO.glob(c))]  # fmt: skip
+        assert not missing, (rel, missing)
+        if cited:
+            head = text.split("\n## ", 1)[0]
+            assert "in the source repository (a checkout), not in the installed package" in head, (
+                rel
+            )

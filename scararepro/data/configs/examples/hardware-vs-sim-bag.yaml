@@ -1,8 +1,8 @@
 # A logged run read from a ROS 2 bag (source: log, bag:) beside its simulation twin (source:
 # sim). The bag sample.mcap (beside this file) is NOT from a real arm: it is the `twin` trial
 # of hardware-vs-sim.yaml, simulated and exported at 100 Hz with
-# `scararepro export --format mcap` by tests/data/logs/make_sample.py (the same run as
-# sample.csv). Reading bags needs the ros extra: pip install 'scararepro[ros]'.
+# `scararepro export --format mcap --every 10` (the same run as sample.csv; docs/logs.md).
+# Reading bags needs the ros extra: pip install 'scararepro[ros]'.
 # Replace `path`, `bag` and `metadata` with your own recording (docs/logs.md, "ROS bags").
 experiment: hardware-vs-sim-bag
 description: >-
@@ -38,4 +38,4 @@ trials:
       robot: "none: simulated SR-800 (scararepro twin), not hardware"
       date: "2026-12-15"
       controller: "GRNN-SMC, sin(atan) saturation, default gains"
-      notes: "made by tests/data/logs/make_sample.py: twin trial exported with --format mcap --every 10"
+      notes: "the twin trial, exported with scararepro export --format mcap --every 10"

@@ -1,7 +1,8 @@
 # A logged run (source: log) beside its simulation twin (source: sim), same trajectory and
 # gains. The log sample.csv (beside this file) is NOT from a real arm: it is this file's `twin`
-# trial, simulated and exported at 100 Hz by tests/data/logs/make_sample.py (docs/logs.md;
-# `scararepro init DIR` writes configs/ and docs/ into DIR).
+# trial, simulated and exported at 100 Hz (`scararepro export RUN/hardware-vs-sim/twin
+# --every 10`; docs/logs.md, "The sample log"; `scararepro init DIR` writes configs/ and
+# docs/ into DIR).
 # Replace `path` and `metadata` with your own recording to compare hardware with simulation.
 experiment: hardware-vs-sim
 description: >-
@@ -26,4 +27,4 @@ trials:
       robot: "none: simulated SR-800 (scararepro twin), not hardware"
       date: "2026-12-13"
       controller: "GRNN-SMC, sin(atan) saturation, default gains"
-      notes: "made by tests/data/logs/make_sample.py: twin trial exported with --every 10"
+      notes: "the twin trial, exported with scararepro export --every 10"
