@@ -159,9 +159,11 @@ _REPO_ONLY = re.compile(r"(?<![\w/.])((?:tests|benchmarks|\.ci)/[\w./-]*\w)")
 def test_shipped_configs_point_to_no_file_a_pip_user_lacks():
     """Issue 25.7: the configs ``init`` writes name no file of tests/, benchmarks/ or .ci/
     (the example's sample log says how to remake it with the scararepro command)."""
-    bad = [(rel, m) for rel in packaged.packaged_files("configs")
-           if rel.endswith((".yaml", ".yml"))
-           for m in _REPO_ONLY.findall(packaged.packaged(f"configs/{rel}").read_text())]  # fmt: skip
+    bad = []
+    for rel in packaged.packaged_files("configs"):
+        if rel.endswith((".yaml", ".yml")):
+            text = packaged.packaged(f"configs/{rel}").read_text(encoding="utf-8")
+            bad += [(rel, m) for m in _REPO_ONLY.findall(text)]
     assert not bad, bad
 
 
