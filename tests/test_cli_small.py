@@ -69,3 +69,26 @@ def test_an_empty_chatter_window_is_na_in_the_cli_and_the_report(cli, tmp_path):
     page = build_report(tmp_path / "runs", tmp_path / "rep", pdf=False).read_text()
     row = re.search(r"<tr[^>]*>\s*<td>sat</td>.*?</tr>", page, flags=re.S)
     assert row and row.group(0).count(">n/a<") == 2, row  # chatter u1 and u2
+
+
+def test_the_lock_file_stays_after_a_clean_exit_and_blocks_nothing(cli, tmp_path):
+    """Issue 25.7, answered in docs/cli.md: .lock stays on purpose (unlinking it would break
+    the exclusion), holds the last writer's pid, and no lock once that process is done."""
+    import os
+    import subprocess
+    import sys
+
+    from scararepro.results.storage import LOCK
+
+    res = cli("run", EXP2, "--set", "timing.T=0.2", "-t", "sat", "--out", tmp_path, "-q")
+    assert res.exit_code == 0, res.stderr
+    lock = tmp_path / "exp2-saturations" / LOCK
+    assert lock.read_text() == f"{os.getpid()}\n"  # the in-process writer's pid
+    # another process takes the exclusive lock at once: nothing holds it
+    code = ("import sys; from pathlib import Path; from scararepro.results.storage import "
+            "results_lock\nwith results_lock(Path(sys.argv[1])): print('locked')")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code, str(lock.parent)], capture_output=True,
+                         text=True, timeout=60, check=False)  # fmt: skip
+    assert out.returncode == 0 and out.stdout == "locked\n", out.stderr
+    doc = (REPO / "docs" / "cli.md").read_text(encoding="utf-8")
+    assert "The file itself stays after a clean exit, on purpose" in doc
