@@ -568,3 +568,18 @@ def test_a_column_that_varies_is_kept():
     assert "controller" in tab.headers() and "T [s]" not in tab.headers()
     assert tab.constant() == {"T": 1.0} and len(tab.cells(rows[0])) == len(tab.headers())
     assert tab.numeric()[tab.headers().index("IAE (ours)")] is True
+
+
+def test_quoted_doc_tables_are_boxed_by_the_renderer(tmp_path):
+    """Each table of a quoted docs section is wrapped in its own div.wide by markdown-it's
+    table rules; text that only mentions a table (a code span) is left alone."""
+    md = tmp_path / "m.md"
+    md.write_text(
+        "## 1 A\n\nTwo tables and `<table>` in code:\n\n| a | b |\n|---|---|\n| 1 | 2 |\n\n"
+        "## 2 B\n\nOne:\n\n| c |\n|---|\n| 3 |\n",
+        encoding="utf-8",
+    )
+    secs = report.model_doc_sections(md)
+    html = "".join(str(s["html"]) for s in secs)
+    assert html.count('<div class="wide"><table>') == html.count("<table>") == 2
+    assert html.count("</table></div>") == 2 and "<code>&lt;table&gt;</code>" in html

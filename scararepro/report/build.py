@@ -627,10 +627,27 @@ def model_doc_text() -> str | None:
 
 
 def _md() -> Any:
-    """The markdown renderer of quoted docs: CommonMark + tables, raw HTML escaped."""
+    """The markdown renderer of quoted docs: CommonMark + tables, raw HTML escaped; every
+    table in its own horizontal scroll box (``div.wide``), as the report's own tables are,
+    so that a wide table never makes the page scroll sideways (renderer rules on the
+    ``table_open`` / ``table_close`` tokens, not a rewrite of the HTML).
+
+    >>> _md().render("| a |\\n|---|\\n| 1 |\\n").splitlines()[:2]
+    ['<div class="wide"><table>', '<thead>']
+    """
     from markdown_it import MarkdownIt
 
-    return MarkdownIt("commonmark", {"html": False}).enable("table")
+    md = MarkdownIt("commonmark", {"html": False}).enable("table")
+
+    def table_open(renderer, tokens, idx, options, env) -> str:
+        return '<div class="wide">' + renderer.renderToken(tokens, idx, options, env)
+
+    def table_close(renderer, tokens, idx, options, env) -> str:
+        return renderer.renderToken(tokens, idx, options, env).rstrip("\n") + "</div>\n"
+
+    md.add_render_rule("table_open", table_open)
+    md.add_render_rule("table_close", table_close)
+    return md
 
 
 def _opening(md: Any, body: str) -> str:
@@ -687,21 +704,13 @@ def model_doc_sections(path: Path | None = None) -> list[dict[str, Any]]:
             {
                 "level": str(len(m.group(1))),
                 "heading": Markup(md.renderInline(m.group(2))),  # noqa: S704 - HTML escaped
-                "html": Markup(_boxed_tables(md.render(quote))) if quote else Markup(""),  # noqa: S704
+                "html": Markup(md.render(quote)) if quote else Markup(""),  # noqa: S704
             }
         )
     return out
 
 
 # ----------------------------------------------------------------------------- assembly
-def _boxed_tables(html: str) -> str:
-    """Every table of a quoted doc section in its own horizontal scroll box (``div.wide``), as
-    the report's own tables are, so that a wide table never makes the page scroll sideways."""
-    return html.replace("<table>", '<div class="wide"><table>').replace(
-        "</table>", "</table></div>"
-    )
-
-
 def _sweep_html(runs_dir: Path, fig_dir: Path):
     """The Sweeps section (:func:`scararepro.report.sweep_section.render`), already escaped HTML."""
     from scararepro.report import sweep_section as report_sweep
