@@ -16,6 +16,7 @@ import pytest
 
 from scararepro.report import claims, registry
 from scararepro.report.inputs import ClaimInputs, Run, Study
+from scararepro.sweeps.spec import SweepSpec
 
 R, P, N, INC, NA = (
     claims.REPRODUCED,
@@ -54,6 +55,26 @@ def series(t, e1=None, e2=None, u1=None, u2=None, **cols) -> pd.DataFrame:
     return pd.DataFrame(d)
 
 
+#: A replicate design as the studies state it (what a real repetition varies).
+DESIGN = {
+    "seed": 1,
+    "draws": {
+        "trajectory.initial_error": {"dist": "uniform", "low": -0.05, "high": 0.05, "size": 2}
+    },
+}
+
+
+def spec(grid=None, reference=None, design=True, reps=4, **kw) -> SweepSpec:
+    """A study's spec: its grid, tracking-lost reference point and (replicate) design."""
+    d = {"grid": grid or {}, "replicates": reps, **kw}
+    if reference:
+        d["exclusion"] = {"reference": reference}
+    if design:
+        d["replicate_design"] = DESIGN
+        d.setdefault("unit", "replicate")
+    return SweepSpec.model_validate(d)
+
+
 def ok_run(name, series=None, config=None, **metrics) -> Run:
     return Run(name, {"status": "ok", **metrics}, config or {}, series)
 
@@ -70,7 +91,7 @@ def test_every_claim_has_a_rule_and_fourteen_are_registered():
 
 
 # ----------------------------------------------------------------------------- Table 1
-def controllers_study(values: dict[str, list[float]]) -> Study:
+def controllers_study(values: dict[str, list[float]], design: bool = True) -> Study:
     rows = []
     for var, xs in values.items():
         for seed, x in enumerate(xs):
@@ -96,8 +117,13 @@ def controllers_study(values: dict[str, list[float]]) -> Study:
             "controller.gains.b4": 0.5,
         }
     )  # other grid point
+    grid = {"controller.gains.b3": [10.0, 50.0], "controller.gains.b4": [0.5]}
+    ref = {"controller.gains.b3": 50.0, "controller.gains.b4": 0.5}
     return Study(
-        "study-controllers", pd.DataFrame(rows), ("controller.gains.b3", "controller.gains.b4")
+        "study-controllers",
+        pd.DataFrame(rows),
+        ("controller.gains.b3", "controller.gains.b4"),
+        spec=spec(grid, ref, design),
     )
 
 
@@ -127,6 +153,44 @@ def test_table1_rules_each_verdict(cid):
         v = verdict(cid, ClaimInputs(studies={"study-controllers": controllers_study(data)}))
         assert v.verdict == want, (data, [c.text for c in v.checks])
         assert all("replicate" in c.text for c in v.checks)  # the unit is named
+
+
+def test_table1_noise_only_replicates_cannot_decide():
+    """Without a replicate design the condition is the unit: the one grid point, n = 1."""
+    good = {"grnn_smc": [1.0, 1.1], "mlp_smc": [2.0, 2.1], "nonadaptive_smc": [3.0, 3.1]}
+    st = controllers_study(good, design=False)
+    v = verdict("table1-order", ClaimInputs(studies={"study-controllers": st}))
+    assert v.verdict == INC, [c.text for c in v.checks]
+    assert all("n = 1 (condition" in c.text for c in v.checks)
+
+
+def test_table1_uses_the_studys_lost_rule_with_the_reference_multiple():
+    """A finite, not diverged trial above 10 x the reference point's mean IAE lost tracking
+    (the rule of the studies' own tables); its pair leaves the test and is counted, and the
+    counts per variant stand beside the verdict. Here the one lost trial would otherwise
+    have turned "lower" into an interval across the margin."""
+    wobble = [0.0, 0.1, -0.1, 0.05, -0.05, 0.0] * 2  # 12 replicates
+    good = {
+        "grnn_smc": [1.0 + w for w in wobble],
+        "mlp_smc": [2.0 + w for w in wobble],
+        "nonadaptive_smc": [3.0 - w for w in wobble],
+    }
+    # the reference point is the paper gains themselves, so its mean holds the trial: with
+    # 12 replicates, 200 > 10 x (11 + 200) / 12 = 176
+    good["grnn_smc"][11] = 200.0
+    st = controllers_study(good)
+    v = verdict("table1-order", ClaimInputs(studies={"study-controllers": st}))
+    assert v.verdict == R, [c.text for c in v.checks]
+    first = v.checks[0].text
+    assert "n = 11" in first and "1 excluded" in first and "tracking lost" in first
+    nums = dict(v.numbers)
+    line = nums["study-controllers: trials that lost tracking, per variant"]
+    assert line.startswith("grnn_smc 1/12, mlp_smc 0/12, nonadaptive_smc 0/12")
+    assert "10 times the mean IAE" in line
+    # the old rule (divergence and non-finite IAE only) kept the trial: the check is undecided
+    old = Study(st.name, st.table, st.swept, spec=spec(design=True, reps=12))
+    v_old = verdict("table1-order", ClaimInputs(studies={"study-controllers": old}))
+    assert v_old.checks[0].passed is None, v_old.checks[0].text
 
 
 def test_table1_falls_back_to_experiment_1_and_a_diverged_trial_is_the_largest_error():
@@ -365,7 +429,9 @@ def structure_study(iae: dict[str, list[list[float]]]) -> Study:
                     }
                 )
     swept = ("controller.grnn.points", "controller.grnn.spread", "controller.mlp.hidden")
-    return Study("study-observer-structure", pd.DataFrame(rows), swept)
+    zipped = {"controller.grnn.spread": spread, "controller.mlp.hidden": hidden}
+    sp = spec(zip=zipped, reference={"controller.mlp.hidden": 20})
+    return Study("study-observer-structure", pd.DataFrame(rows), swept, spec=sp)
 
 
 def exp1_cfgs() -> dict[str, Run]:
@@ -497,8 +563,12 @@ def drift_study(bounded: list[float], unbounded: list[float], lost_b=0, lost_u=0
                     "w_norm_b_max": 0.0,
                 }
             )
+    grid = {"controller.adaptation_signal": ["saturation", "linear"], "faults.rate": [0.01, 0.05]}
     return Study(
-        "study-weight-drift", pd.DataFrame(rows), ("controller.adaptation_signal", "faults.rate")
+        "study-weight-drift",
+        pd.DataFrame(rows),
+        ("controller.adaptation_signal", "faults.rate"),
+        spec=spec(grid),
     )
 
 

@@ -136,6 +136,17 @@ def test_reference_iae_is_the_mean_of_the_reference_point_per_variant():
         reference_iae(df, {"plant": 1}, ["variant"])
 
 
+def test_a_null_reference_value_is_the_option_switched_off():
+    """``plant.actuator.bandwidth: null`` (no filter) is a missing cell in the stored table."""
+    df = pd.DataFrame({
+        "plant.actuator.bandwidth": [np.nan, 100.0, 20.0],
+        "variant": ["grnn_smc"] * 3, "status": ["ok"] * 3, "IAE": [2.0, 3.0, 25.0],
+    })  # fmt: skip
+    ref = reference_iae(df, {"plant.actuator.bandwidth": None}, ["variant"])
+    assert ref.tolist() == [2.0, 2.0, 2.0]
+    assert tracking_lost(df["status"], df["IAE"], ref).tolist() == [False, False, True]
+
+
 def test_count_test_is_fisher_exact():
     r = count_test(45, 120, 68, 120)
     ref = st.fisher_exact([[45, 75], [68, 52]])

@@ -89,8 +89,10 @@ def reference_iae(
     point with the same values of the ``match`` columns (``nan`` where there are none).
 
     ``reference`` maps columns to the values that make a row a reference trial, e.g.
-    ``{"notes": "ideal plant"}``. ``match`` are the columns a trial shares with its
-    reference (the variant, and the swept keys that the reference does not fix).
+    ``{"notes": "ideal plant"}``; a ``None`` value matches a missing cell (an option
+    switched off, e.g. ``plant.actuator.bandwidth: null``). ``match`` are the columns a
+    trial shares with its reference (the variant, and the swept keys the reference does not
+    fix).
     """
     import pandas as pd
 
@@ -101,7 +103,8 @@ def reference_iae(
         raise KeyError(f"reference_iae: no column {missing[0]!r} in the table")
     is_ref = (df["status"] == "ok").to_numpy().copy()
     for k, v in reference.items():
-        is_ref &= (df[k] == v).to_numpy()
+        # ``null`` names the option switched off (e.g. no low-pass filter): a missing cell
+        is_ref &= (df[k].isna() if v is None else df[k] == v).to_numpy()
     ref = df[is_ref]
     if ref.empty:
         return np.full(len(df), np.nan)

@@ -33,6 +33,11 @@ claims:
       seed; pairs where a member lost tracking (scararepro.core.exclusion) are excluded and
       counted. Without that study, Experiment 1 itself (one trial each, n = 1; a diverged
       trial counts as the largest error). Experiment 1's IAE are shown in either case.
+      Tracking lost: study-controllers' own rule (docs/sweeps.md: diverged, or IAE above
+      10 x the same controller's mean at the paper gains), counts per controller shown;
+      the unit is the study's (the replicate pair, as its replicate design draws the
+      initial error, start and friction; without a design the condition, n = 1:
+      undecided).
     thresholds:
       margin:
         value: 0.05
@@ -46,6 +51,8 @@ claims:
     changes:
       - date: "2026-12-18"
         reason: "issue 21: the rule lived in code (report/claims.py) and gave verdicts there since issue 2; moved here, with a margin and study-controllers' replicates as the unit instead of one run each"
+      - date: "2026-12-18"
+        reason: "issue 20 (points 1, 2): the tracking-lost rule is study-controllers' own (with the IAE multiple of its reference point, not divergence only), with the counts per controller beside the verdict; the unit is the one the study states (its new replicate design makes the replicate pair legitimate; noise-only replicates give the condition, n = 1)"
   - id: table1-itae-order
     where: "Section 4.2 (Results), Table 1"
     text: "These indicators are applied on the proposed controllers based on using only $\\sin(\\text{tg}^{-1}(\\cdot))$ function, where the indicators show that the GRNN-SMC controller gets the smallest error as a result"
@@ -54,6 +61,8 @@ claims:
       ITAE): (a) GRNN-SMC lower than MLP-SMC, (b) GRNN-SMC lower than the non-adaptive SMC,
       (c) MLP-SMC lower than the non-adaptive SMC, by lower_by with `margin`, unit the
       replicate of study-controllers at the paper gains (else Experiment 1, n = 1).
+      Tracking lost and unit as table1-order (the trial's IAE decides whether it lost
+      tracking).
     thresholds:
       margin:
         value: 0.05
@@ -63,6 +72,9 @@ claims:
       - "the MLP's feature scaling (sqrt_width, docs/model.md 2.5) and equal b3, b4"
       - "our run length T = 50 s (ITAE weights late errors by t; the paper gives no T, docs/model.md 3.9)"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
+    changes:
+      - date: "2026-12-18"
+        reason: "issue 20 (points 1, 2): as table1-order, the study's own tracking-lost rule and unit"
   - id: table2-similar
     where: "Section 4.3 (Results), Table 2"
     rule: >-
@@ -78,6 +90,9 @@ claims:
       condition-mean IAE over the swept b2 (the tuning rule: best of the grid, fixed before
       the run), and both others lower than sat's by more than `margin` (lower_by). "sin(atan)
       has an average error" is shown (between the two others or not), not decided.
+      Tracking lost: study-saturations' own rule (diverged, or IAE above 10 x the same
+      saturation's mean at b2 = 5, payload 0.5 kg), computed on the whole study, counts
+      per saturation shown.
     thresholds:
       margin_similar:
         value: 0.05
@@ -95,6 +110,8 @@ claims:
     changes:
       - date: "2026-12-18"
         reason: "issue 21: the rule lived in code (report/claims.py, 10 % threshold) since issue 2; moved here with the paper-derived 5 % margin, condition units, and each saturation at its own best gain"
+      - date: "2026-12-18"
+        reason: "issue 20 (point 2): the claims applied the tracking-lost rule without the reference-point IAE multiple; now study-saturations' own rule, on the whole table, with counts"
   - id: chattering
     where: "Section 4.3 (Results), Experiment 2"
     rule: >-
@@ -142,6 +159,9 @@ claims:
       scenario for T = 200 s): the mean ||e|| over the last period is at most `decay_ratio`
       times the one over the period ending at `late_end` (the paper run's last period): it
       keeps falling (passes), else it levels off at a floor (fails: ultimately bounded).
+      Runs that lost tracking under their study's own rule (exact-model: diverged, or
+      IAE above 10 x the run's at Ts = 1 ms; long-run: diverged) leave (b) or fail (c),
+      counts shown.
     thresholds:
       period:
         value: 10.0
@@ -176,6 +196,8 @@ claims:
         reason: "issue 21, after the first verdicts: the old rule asked the non-adaptive SMC to converge (the paper claims it for the proposed method), compared L with phi* = 0 for a learning observer (which must grow), judged an exact model whose tanh Coulomb term differs from the controller's sign() at every velocity reversal, and took 1 % of L(0), which holds the constant floor 2/b2. Now: GRNN-SMC only, V = L - 2/b2 on an exact sign() model with a sample-time sweep, and a 200 s run for convergence against ultimate boundedness"
       - date: "2026-12-18"
         reason: "wording only: a section reference of docs/model.md corrected, before any verdict under the rule of issue 21"
+      - date: "2026-12-18"
+        reason: "issue 20 (point 2): the exact-model and long-run runs are judged lost by their study's own rule (status only before)"
   - id: robustness-payload
     where: "Section 4.3 (Results), last paragraph"
     text: "The good results obtained, despite the nonlinearities and uncertainties of the model, together with the variations in the dynamics of the robot, show the level of robustness of the proposed GRNN-SMC controller."
@@ -191,6 +213,8 @@ claims:
       small to test robustness). Pairs where a member lost tracking are excluded and counted;
       a controller that loses tracking under a change in more draws than the other fails that
       check. Recovery is shown, not decided.
+      Tracking lost: the study's own rule (diverged, or IAE above 10 x the twin's of the
+      same controller and draw); each check says how many draws it left out and why.
     thresholds:
       margin:
         value: 0.05
@@ -210,6 +234,8 @@ claims:
         reason: "checks (d)-(f) on study-payload-change added, with thresholds settle and min_share"
       - date: "2026-12-18"
         reason: "issue 21, after the first verdicts: the old rule could not fail. The +0.5 kg step is about 1/50 of the mismatch the observer learns; four of six checks were recovery times that are 0 whenever ||e|| never leaves the band, and the other two compared the error after the step with before it while GRNN's error still falls each period, so all six passed with no step at all. Now: twin runs without the change, a change sized to matter, the absolute extra IAE decisive"
+      - date: "2026-12-18"
+        reason: "issue 20 (point 2): lost tracking now the study's own rule (the twin as reference point, with the IAE multiple), and the draws left out are counted in each check"
   - id: observer-structure
     where: "Section 4.3 (Results), last paragraph"
     text: "Another interesting observation is that the selection of the neural net structure of the estimator can improve the accuracy of the proposed control."
@@ -223,6 +249,10 @@ claims:
       excluded and counted). When the paper structure is itself the best, that observer's
       check fails (no selection improved on it). Both observers -> reproduced, one -> partly.
       The reading "choosing GRNN over MLP" is table1-order's question, not judged here.
+      Tracking lost: the study's own rule (diverged, or IAE above 10 x the same
+      observer's mean at the paper structure), counts per observer shown; unit the
+      study's (the replicate pair, its replicate design drawing the initial error, start
+      and friction).
     thresholds:
       margin:
         value: 0.05
@@ -235,6 +265,8 @@ claims:
     changes:
       - date: "2026-12-18"
         reason: "issue 21, after the first verdicts: best against worst structure is nearly a tautology (any structure change moves the IAE) and the 10 s runs ranked early learning only; now the best against the paper scenario's structure, over the full 50 s, with a margin instead of a Holm p-value"
+      - date: "2026-12-18"
+        reason: "issue 20 (points 1, 2): the study's own tracking-lost rule with its reference multiple, and the replicate pair made legitimate by the study's new replicate design (noise-only replicates before)"
   - id: chattering-high-frequency
     where: "Abstract; Section 1 (Introduction)"
     text: "Using this characteristic, the transition between states is smoother, with similar accuracy to $\\tanh(\\cdot)$."
@@ -246,6 +278,9 @@ claims:
       [t_step, t_step + `window`] s. Unit: the condition. For each window and each other
       saturation (tanh, sat): sin(atan)'s total variation is lower by more than `margin`
       (lower_by on d = TV(sin_atan) / TV(other) - 1 over the conditions). Four checks.
+      Tracking lost: the study's own rule (diverged, or IAE above 10 x the same
+      saturation's at b2 = 5, same initial error); each check says how many conditions
+      it left out.
     thresholds:
       window:
         value: 1.0
@@ -262,6 +297,8 @@ claims:
     changes:
       - date: "2026-12-18"
         reason: "issue 21, after the first verdicts: the old rule quoted the 'about 10 %' sentence (that is the claim 'chattering') while testing 'smoother'; it had no margin and flipped with the lost-tracking trials (p < 1e-23 for an effect under 1 %). Over a tracking run the three saturations share xi sign(r) and unit slope at 0, so the whole-run total variation cannot tell them apart; now the quoted 'smoother' sentence, measured in the initial transient and after a step, at the condition level, with a margin"
+      - date: "2026-12-18"
+        reason: "issue 20 (point 2): lost tracking now the study's own rule with its reference multiple (it was status only), and each check counts the conditions it left out"
   - id: alternative-saturation
     where: "Section 5 (Conclusions)"
     text: "in the third case, it has an average error and can be used as an alternative of $\\text{tanh}(\\cdot)$ or $\\text{sat}(\\cdot)$ function as saturated control."
@@ -274,6 +311,8 @@ claims:
       listed with their counts. (c) Lost tracking: sin(atan) lost tracking in no more trials
       than tanh nor than sat (the counts, with Fisher's exact test shown); an alternative that
       loses the arm more often is not one; undecided when no trial of any lost tracking.
+      The tracking-lost rule is the study's own (diverged, or IAE above 10 x the same
+      saturation's mean at b2 = 5, payload 0.5 kg), counts per saturation shown.
     thresholds:
       margin:
         value: 0.10
@@ -286,6 +325,8 @@ claims:
     changes:
       - date: "2026-12-18"
         reason: "issue 21 / issue 20, after the first verdicts: the TOST ran over 382 noise-only replicate pairs (pseudo-replication) and dropped the pairs that lost tracking; now the condition is the unit, lost tracking is counted as its own check, and the margin is the paper's own (10 %) rather than 5 %"
+      - date: "2026-12-18"
+        reason: "issue 20 (point 2): check (c) and the exclusions counted only divergence and non-finite IAE; now the study's own rule with its reference multiple, as the study's tables"
   - id: weight-drift
     where: "Section 1 (Introduction)"
     text: "Also, this bounded function can prevent neural parameters from drifting due to control errors from values outside the saturation's maximum value. These problems sometimes are occasioned by communication errors between the robot's control unit and the PC. Being this last consideration the main novelty of this work."
@@ -299,6 +340,11 @@ claims:
       bounded signal loses tracking (diverges) in fewer trials than the unbounded one: fewer
       passes, more or as many fails, none in either is undecided (no drift to prevent).
       The communication-faults study's divergence counts per saturation are shown.
+      Tracking lost: the study's own rule (diverged, or IAE above 10 x the fault-free
+      trial's, rate 0, of the same signal and target); the fault-free rows are the
+      reference, not the claim's data (checks (a), (b) use the faulty rates only). Unit:
+      the study's (the replicate pair: its replicate design draws the initial error,
+      start and friction besides the fault times).
     thresholds:
       margin:
         value: 0.10
@@ -308,6 +354,9 @@ claims:
       - "the fault model: stale measurements or held commands for 20 samples (docs/model.md 2.7)"
       - "the unbounded adaptation signal b2 r as the control (controller.adaptation_signal: linear, docs/model.md 2.2)"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
+    changes:
+      - date: "2026-12-18"
+        reason: "issue 20 (points 1, 2): study-weight-drift gained a fault-free rate 0 as the reference point of the one tracking-lost rule, and a replicate design; (b) now counts trials lost under that rule, on the faulty rates only"
   - id: mismatch-estimation
     where: "Section 1 (Introduction)"
     text: "This observation technique can obtain good estimations of the dynamical differences to reduce the control error."
@@ -346,6 +395,8 @@ claims:
       more than `margin` (passes), smaller by more than `margin` (fails), or within the margin
       (undecided: no distinct maximum). Experiment 2 as configured starts with an error, which
       makes the claim true by construction: its numbers are shown, not decided.
+      A run that lost tracking (the study's rule: diverged or IAE not finite; no swept
+      axis, so no reference point) fails its check.
     thresholds:
       initial_time:
         value: 5.0
@@ -359,6 +410,9 @@ claims:
       - "'the initial time' read as the first 5 s"
       - "the observer starting from zero weights (docs/model.md 2.4)"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
+    changes:
+      - date: "2026-12-18"
+        reason: "issue 20 (point 2): lost tracking by the study's stated rule instead of status ok alone (the same here: the study has no reference point; said in the rule)"
   - id: error-distributions
     where: "Sections 4.2 and 4.3 (Results), Figures 8 and 13"
     text: "Figure 8 presents the distribution of the errors obtained along with the experiment."
@@ -398,6 +452,8 @@ claims:
       (relative) at an IAE at most `iae_cost` above the unfiltered run's; fails otherwise;
       undecided when the unfiltered chattering index is below `chatter_floor` (nothing to
       reduce).
+      Tracking lost: the study's own rule (diverged, or IAE above 10 x the unfiltered
+      run's); a lost cut-off counts as not lowering it.
     thresholds:
       chatter_margin:
         value: 0.2
@@ -415,3 +471,6 @@ claims:
       - "the low-pass filter as the drive's first-order lag (plant.actuator.bandwidth); the paper gives no filter"
       - "our chattering index (docs/model.md 1)"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
+    changes:
+      - date: "2026-12-18"
+        reason: "issue 20 (point 2): lost tracking now the study's own rule with the unfiltered run as reference point (status only before)"

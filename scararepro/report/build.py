@@ -52,6 +52,7 @@ from scararepro.report.stored import (
     load_experiments,
 )
 from scararepro.results.paper_scenario import paper_scenario
+from scararepro.sweeps.summaries import study_spec
 
 #: Significant digits of the numbers shown in HTML, Markdown and LaTeX (CSV keeps all).
 SIG_DIGITS = 6
@@ -660,7 +661,7 @@ def claim_inputs(
         if name in SERIES_STUDIES:
             ex = load_experiment_results(d, with_series=True)
             runs = tuple(Run(t.name, t.metrics, t.config, t.series) for t in ex.trials)
-        studies[name] = Study(name, df, swept, runs)
+        studies[name] = Study(name, df, swept, runs, study_spec(man, df))
     return ClaimInputs(_runs(e1), _runs(e2), studies, _scenario([e1, e2]))
 
 

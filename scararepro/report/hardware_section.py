@@ -228,6 +228,33 @@ def load_study(runs_dir: Path) -> pd.DataFrame | None:
     return None
 
 
+def drawn_keys(runs_dir: Path) -> list[str]:
+    """The config keys the study's replicate design draws (empty: noise seeds only)."""
+    for d, man, _df in find_sweeps(runs_dir):
+        if man.get("experiment") == STUDY or d.name == STUDY:
+            spec = (man.get("sweep") or {}).get("spec") or {}
+            return list((spec.get("replicate_design") or {}).get("draws") or {})
+    return []
+
+
+def unit_text(drawn: list[str]) -> str:
+    """What the intervals are over, from the replicate design.
+
+    >>> unit_text([]).endswith("not repetitions of the experiment.")
+    True
+    """
+    if not drawn:
+        return (
+            "the replicates differ only by noise seeds, so the intervals measure the noise "
+            "scatter at that plant, not repetitions of the experiment."
+        )
+    return (
+        "the replicates redraw the noise and, by the study's replicate design (docs/sweeps.md), "
+        + ", ".join(drawn)
+        + ": the intervals are over repetitions of the experiment at that plant."
+    )
+
+
 def render(runs_dir: Path, ref: dict[str, Any]) -> str:
     """The hardware study's answer as escaped HTML (a note if the study has not run)."""
     title = '<h3 id="hardware-study">What makes Table 2 come out as printed? (hardware study)</h3>'
@@ -246,8 +273,7 @@ def render(runs_dir: Path, ref: dict[str, Any]) -> str:
         "of tanh/sin(atan) below 1; a plant where any trial diverged or exceeded "
         f"{LOST_FACTOR:g} times its saturation's ideal-plant IAE gives no verdict (the one "
         "tracking-lost rule, docs/sweeps.md). Unit of the intervals: the replicate pair at one "
-        "plant (n in the 'pairs' column); the replicates differ only by noise seeds, so the "
-        "intervals measure the noise scatter at that plant, not repetitions of the experiment."
+        "plant (n in the 'pairs' column); " + unit_text(drawn_keys(runs_dir))
     )
     sents = "".join(f"<p>{escape(x)}</p>" for x in answer(points, paper))
     return f'{title}<p class="note">{escape(rule)}</p>{sents}{table_html(points)}'

@@ -36,12 +36,16 @@ class Run:
 
 @dataclass(frozen=True)
 class Study:
-    """One sweep: its table (one row per trial), swept keys, and runs with series if stored."""
+    """One sweep: its table (one row per trial), swept keys, runs with series if stored, and
+    its spec (:class:`scararepro.sweeps.spec.SweepSpec`: the unit, the replicate design and
+    the tracking-lost rule the study states; None reads as a spec stating no reference point).
+    """
 
     name: str
     table: Any
     swept: tuple[str, ...] = ()
     runs: tuple[Run, ...] = ()
+    spec: Any = None
 
 
 @dataclass(frozen=True)

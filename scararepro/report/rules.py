@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from scararepro.core.conditions import LOWER, NO_PRACTICAL_DIFFERENCE, UnitComparison, compare_pair
-from scararepro.core.exclusion import count_test, tracking_lost
+from scararepro.core.exclusion import count_test, lost_counts
 from scararepro.report.claims import (
     ADAPTIVE_TRIAL,
     BASELINE_TRIAL,
@@ -35,6 +35,8 @@ from scararepro.report.claims import (
 )
 from scararepro.report.decide import Decision, from_outcome, lower_by, rel, within
 from scararepro.report.inputs import ClaimInputs, Run, Study, config_value, paper_trial_config
+from scararepro.sweeps.spec import SweepSpec
+from scararepro.sweeps.summaries import lost_mask, rule_text
 
 Th = Mapping[str, float]
 OTHER_SATURATIONS = ("tanh", "sat")
@@ -75,10 +77,89 @@ def _comp_text(c: UnitComparison) -> str:
     )
 
 
-def _lost_mask(df: Any, value: str = "IAE") -> np.ndarray:
-    """The tracking-lost rule (:mod:`scararepro.core.exclusion`) on a study table; these
-    studies state no reference point, so only divergence and a non-finite value count."""
-    return tracking_lost(df["status"].to_numpy(), df[value].to_numpy(float), None)
+def study_lost(st: Study) -> np.ndarray:
+    """The tracking-lost mask of every row of ``st``'s table under the study's own rule.
+
+    The one rule of every study and verdict (:func:`scararepro.sweeps.summaries.lost_mask`,
+    :mod:`scararepro.core.exclusion`): diverged, IAE not finite, or IAE above the study's
+    stated multiple (``exclusion.factor``, default 10) of the mean IAE of its reference point
+    (``exclusion.reference``). It is computed on the whole table, so that a rule's subset
+    (one gain, one mass) keeps the reference it has in the study's own tables. A study
+    without a spec (or without a reference point) gets only the first two parts.
+    """
+    spec = st.spec if st.spec is not None else SweepSpec()
+    return lost_mask(st.table.reset_index(drop=True), spec)
+
+
+def _tab(st: Study) -> Any:
+    """``st``'s table (index reset) with its tracking-lost mask in the column ``__lost__``."""
+    return st.table.reset_index(drop=True).assign(__lost__=study_lost(st))
+
+
+def _lost(df: Any) -> np.ndarray:
+    """The ``__lost__`` column of a table from :func:`_tab` (a subset keeps its rows')."""
+    return df["__lost__"].to_numpy(bool)
+
+
+def _rule_of(st: Study) -> str:
+    return rule_text(st.spec if st.spec is not None else SweepSpec())
+
+
+def lost_line(out: Outcome, st: Study, df: Any, by: str = "variant") -> None:
+    """One number beside the verdict: ``st``'s tracking-lost counts per level of ``by`` in
+    ``df`` (a :func:`_tab` table or subset), and the rule that gave them."""
+    if df.empty or by not in df.columns:
+        return
+    counts = lost_counts(df, [by], _lost(df))
+    text = ", ".join(
+        f"{c.group[0]} {c.lost}/{c.trials}" + (f" ({c.diverged} diverged)" if c.diverged else "")
+        for c in counts
+    )
+    out.num(f"{st.name}: trials that lost tracking, per {by.rsplit('.', 1)[-1]}",
+            f"{text}. {_rule_of(st)}")  # fmt: skip
+
+
+def run_lost(st: Study) -> dict[str, bool]:
+    """Per stored run (by trial name): lost tracking under the study's rule.
+
+    The mask of :func:`study_lost` where the table lists the run; a run the table does not
+    list (a test's runs-only study) is lost when it is not ``ok`` or its IAE is not finite.
+    """
+    out: dict[str, bool] = {}
+    if "trial" in st.table.columns and len(st.table):
+        out = dict(zip(st.table["trial"].astype(str), study_lost(st), strict=True))
+    for r in st.runs:
+        if r.name not in out:
+            iae = r.metrics.get("IAE")
+            bad = iae is not None and not math.isfinite(float(iae))
+            out[r.name] = r.metrics.get("status") != "ok" or bad
+    return out
+
+
+def run_lost_line(out: Outcome, st: Study, by: Callable[[Run], str]) -> dict[str, bool]:
+    """:func:`run_lost` of ``st``, with its counts per ``by(run)`` as one number."""
+    lost = run_lost(st)
+    groups: dict[str, list[bool]] = {}
+    for r in st.runs:
+        groups.setdefault(by(r), []).append(lost[r.name])
+    if groups:
+        text = ", ".join(f"{k} {sum(v)}/{len(v)}" for k, v in sorted(groups.items()))
+        out.num(f"{st.name}: trials that lost tracking", f"{text}. {_rule_of(st)}")
+    return lost
+
+
+def judge(out: Outcome, text: str, c: UnitComparison, want: str) -> bool | None:
+    """One check from a comparison: passes when its decision is ``want``, undecided when it
+    is inconclusive; the sentence gives the interval, n at the unit and every exclusion."""
+    ok = from_outcome(c.decision, want)
+    out.add(f"{text}: {_comp_text(c)} -> {_state(ok)}", ok)
+    return ok
+
+
+def unit_of(st: Study) -> str:
+    """The unit of analysis the study states (``condition`` unless it has a replicate
+    design and says ``replicate``: docs/sweeps.md)."""
+    return st.spec.analysis_unit if st.spec is not None else "condition"
 
 
 def _varying(df: Any, keys: Sequence[str], skip: Sequence[str] = ()) -> list[str]:
@@ -107,7 +188,7 @@ def _table1(metric: str, th: Th, inp: ClaimInputs) -> Outcome:
     sub = None
     if st is not None and {"variant", "seed", metric}.issubset(st.table.columns):
         g = _paper_gains(inp)
-        df = st.table
+        df = _tab(st)
         sel = np.ones(len(df), bool)
         for k in ("b3", "b4"):
             col = f"controller.gains.{k}"
@@ -116,33 +197,28 @@ def _table1(metric: str, th: Th, inp: ClaimInputs) -> Outcome:
         sub = df[sel].reset_index(drop=True)
         if sub.empty or sub["variant"].nunique() < 3:
             sub = None
-    if sub is not None:
-        lost = _lost_mask(sub, metric)
+    if st is not None and sub is not None:
+        unit = unit_of(st)
+        what = (
+            "noise, MLP initial weights and the replicate design's draws"
+            if st.spec is not None and st.spec.drawn_keys
+            else "noise and MLP initial weights only: no replicate design, so the condition "
+            "(the one grid point) is the unit and n = 1"
+        )
         out.num(
             "unit of analysis",
-            f"replicate of {st.name} at the paper gains "  # type: ignore[union-attr]
-            f"(noise and MLP initial weights redrawn), paired on seed",
+            f"{'replicate' if unit == 'replicate' else 'condition'} of {st.name} at the paper "
+            f"gains ({what}), paired on seed",
         )
+        lost_line(out, st, sub)
         for a, b in pairs:
             c = compare_pair(
-                sub,
-                "variant",
-                b,
-                a,
-                metric,
-                unit="replicate",
-                pair_on=("seed",),
-                lost=lost,
+                sub, "variant", b, a, metric, unit=unit, pair_on=("seed",), lost=_lost(sub),
                 margin=m,
-            )
-            ok = from_outcome(c.decision, LOWER)
-            out.add(
-                f"{a} {metric} lower than {b} by more than {m:.0%}: {_comp_text(c)} "
-                f"-> {_state(ok)}",
-                ok,
-            )
+            )  # fmt: skip
+            judge(out, f"{a} {metric} lower than {b} by more than {m:.0%}", c, LOWER)
             out.num(
-                f"{st.name}: mean {metric} {a} / {b}",  # type: ignore[union-attr]
+                f"{st.name}: mean {metric} {a} / {b}",
                 f"{_fmt(c.test.mean_y)} / {_fmt(c.test.mean_x)}",
             )
         return out
@@ -152,6 +228,7 @@ def _table1(metric: str, th: Th, inp: ClaimInputs) -> Outcome:
     out.num("unit of analysis", "the trial of Experiment 1 (n = 1; study-controllers absent)")
     for a, b in pairs:
         xa, xb = (effective_iae(inp.exp1[k].metrics, metric) for k in (a, b))
+        ok: bool | None
         if math.isinf(xa) or math.isinf(xb):
             ok = math.isinf(xb) and not math.isinf(xa)
             txt = "a diverged trial counts as the largest error"
@@ -188,8 +265,8 @@ def rule_table1_itae_order(th: Th, inp: ClaimInputs) -> Outcome:
 # ----------------------------------------------------------------------------- Table 2
 def _sat_condition_means(st: Study) -> Any:
     """Mean IAE per (b2, payload, saturation) over the kept trials of study-saturations."""
-    df = st.table
-    keep = (df["status"] == "ok").to_numpy() & ~_lost_mask(df)
+    df = _tab(st)
+    keep = (df["status"] == "ok").to_numpy() & ~_lost(df)
     keys = [k for k in ("controller.gains.b2", "plant.payload.mass") if k in df.columns]
     return df[keep].groupby([*keys, "saturation"])["IAE"].mean(), keys
 
@@ -217,7 +294,7 @@ def rule_table2_similar(th: Th, inp: ClaimInputs) -> Outcome:
             "IAE",
             unit="condition",
             conditions=conds,
-            lost=_lost_mask(at_b2),
+            lost=_lost(at_b2),
             margin=ms,
         )
         ok = from_outcome(c.decision, NO_PRACTICAL_DIFFERENCE)
@@ -239,7 +316,7 @@ def rule_table2_similar(th: Th, inp: ClaimInputs) -> Outcome:
     at_b2 = _study_at(st, "controller.gains.b2", b2)
     if at_b2 is not None:
         conds = _varying(at_b2, st.swept, ("saturation.kind", "controller.gains.b2"))  # type: ignore[union-attr]
-        lost = _lost_mask(at_b2)
+        lost = _lost(at_b2)
         comps = [
             compare_pair(
                 at_b2,
@@ -304,8 +381,8 @@ def _study_at(st: Study | None, key: str, value: Any) -> Any:
     """The rows of ``st``'s table at ``key == value`` with all three saturations, or None."""
     if st is None or not {"saturation", key}.issubset(st.table.columns) or value is None:
         return None
-    df = st.table
-    sub = df[np.isclose(df[key].to_numpy(float), float(value))].reset_index(drop=True)
+    sub = _tab(st)
+    sub = sub[np.isclose(sub[key].to_numpy(float), float(value))].reset_index(drop=True)
     if sub.empty or not set(SATURATION_NAMES) <= set(sub["saturation"]):
         return None
     return sub
@@ -414,7 +491,8 @@ def rule_convergence(th: Th, inp: ClaimInputs) -> Outcome:
             f"{ADAPTIVE_TRIAL}: mean ||e|| first / last period [rad]", f"{_fmt(f)} / {_fmt(last)}"
         )
     ex = inp.study("study-exact-model")
-    runs = [r for r in (ex.runs if ex else ()) if r.series is not None and r.ok]
+    ex_lost = run_lost_line(out, ex, lambda r: "GRNN-SMC") if ex is not None else {}
+    runs = [r for r in (ex.runs if ex else ()) if r.series is not None and not ex_lost[r.name]]
     if runs:
         rises = sorted(
             (float(r.value("timing.Ts", 0.001)), running_rise(lyapunov_v(r))) for r in runs
@@ -439,10 +517,11 @@ def rule_convergence(th: Th, inp: ClaimInputs) -> Outcome:
         )
     lr = inp.study("study-long-run")
     lrun = next((r for r in (lr.runs if lr else ()) if r.series is not None), None)
-    if lrun is not None:
+    if lr is not None and lrun is not None:
         t, e = error_norm_series(lrun.series)
-        if not lrun.ok or t[-1] < th["late_end"] + period:
-            out.add(f"(c) long run: {'diverged' if not lrun.ok else 'too short'}", False)
+        gone = run_lost_line(out, lr, lambda r: "GRNN-SMC")[lrun.name]
+        if gone or t[-1] < th["late_end"] + period:
+            out.add(f"(c) long run: {'lost tracking' if gone else 'too short'}", False)
         else:
             ratio = _late_ratio(t, e, period, th["late_end"])
             what = "still falling (convergence)" if ratio <= decay else "levels off (bounded)"
@@ -466,14 +545,17 @@ def rule_convergence(th: Th, inp: ClaimInputs) -> Outcome:
 
 
 # ----------------------------------------------------------------------------- robustness
-def _twin_extras(st: Study, variant: str) -> tuple[dict[float, dict[Any, float]], dict, int]:
-    """Per change mass, per draw: IAE(change) - IAE(twin); the twin's IAE; lost draws."""
-    df = st.table
+def _twin_extras(
+    st: Study, variant: str
+) -> tuple[dict[float, dict[Any, float]], dict, dict[float, int], int]:
+    """Per change mass, per draw: IAE(change) - IAE(twin); the twin's IAE; per change mass
+    the draws where the change or its twin lost tracking; the number of draws."""
+    df = _tab(st)
     sub = df[df["variant"] == variant]
     mass_col, time_col = "plant.payload.change.mass", "plant.payload.change.time"
     masses = sorted(float(x) for x in sub[mass_col].unique())
     twin_m = masses[0]
-    lost = _lost_mask(sub)
+    lost = _lost(sub)
     iae: dict[tuple[float, Any], float] = {}
     lost_draws: set[tuple[float, Any]] = set()
     for mass, draw, bad, v in zip(
@@ -491,8 +573,9 @@ def _twin_extras(st: Study, variant: str) -> tuple[dict[float, dict[Any, float]]
     out: dict[float, dict[Any, float]] = {}
     for mm in masses[1:]:
         out[mm] = {d: iae[(mm, d)] - twin[d] for (m2, d) in iae if m2 == mm and d in twin}
-    n_lost = sum(1 for (mm, _d) in lost_draws if mm != twin_m)
-    return out, twin, n_lost
+    twin_lost = {d for (mm, d) in lost_draws if mm == twin_m}
+    n_lost = {mm: len({d for (m2, d) in lost_draws if m2 == mm} | twin_lost) for mm in masses[1:]}
+    return out, twin, n_lost, int(sub[time_col].nunique())
 
 
 def rule_robustness(th: Th, inp: ClaimInputs) -> Outcome:
@@ -504,15 +587,24 @@ def rule_robustness(th: Th, inp: ClaimInputs) -> Outcome:
         out.note = "study-payload-twins not in our results"
         return out
     m, floor = th["margin"], th["floor"]
-    eg, tg, lg = _twin_extras(st, ADAPTIVE_TRIAL)
-    en, tn, ln = _twin_extras(st, BASELINE_TRIAL)
+    eg, tg, lgs, n_draws = _twin_extras(st, ADAPTIVE_TRIAL)
+    en, tn, lns, _n = _twin_extras(st, BASELINE_TRIAL)
     masses = sorted(set(eg) & set(en))
     if not masses:
         out.note = "study-payload-twins lacks a change or a controller"
         return out
     out.num("unit of analysis", "the draw (change time), twin and change on the same noise seed")
+    lost_line(out, st, _tab(st))
     for label, mass in (("(a) large change", masses[-1]), ("(b) paper-scenario step", masses[0])):
         draws = sorted(set(eg[mass]) & set(en[mass]))
+        lg, ln = lgs.get(mass, 0), lns.get(mass, 0)
+        left = n_draws - len(draws)
+        dropped = (
+            f"; {left} of {n_draws} draws left out (the change or its twin lost tracking: "
+            f"{ADAPTIVE_TRIAL} {lg}, {BASELINE_TRIAL} {ln})"
+            if left
+            else ""
+        )
         d = [rel(eg[mass][k], en[mass][k]) if en[mass][k] > 0 else math.nan for k in draws]
         xg = float(np.mean([eg[mass][k] for k in draws])) if draws else math.nan
         xn = float(np.mean([en[mass][k] for k in draws])) if draws else math.nan
@@ -534,7 +626,8 @@ def rule_robustness(th: Th, inp: ClaimInputs) -> Outcome:
             )
         out.add(
             f"{label} ({mass:g} kg): extra IAE of {ADAPTIVE_TRIAL} lower than "
-            f"{BASELINE_TRIAL}'s by more than {m:.0%}: {dec.interval()}{why} -> {_state(ok)}",
+            f"{BASELINE_TRIAL}'s by more than {m:.0%}: {dec.interval()} draws{dropped}{why} "
+            f"-> {_state(ok)}",
             ok,
         )
     out.note = (
@@ -574,9 +667,12 @@ def rule_observer_structure(th: Th, inp: ClaimInputs) -> Outcome:
         out.note = "study-observer-structure not in our results"
         return out
     m = th["margin"]
+    tab = _tab(st)
+    lost_line(out, st, tab)
+    unit = unit_of(st)
     for variant, prefix in STRUCTURE_KEYS.items():
-        keys = [k for k in st.swept if k.startswith(prefix) and k in st.table.columns]
-        sub = st.table[st.table["variant"] == variant].reset_index(drop=True)
+        keys = [k for k in st.swept if k.startswith(prefix) and k in tab.columns]
+        sub = tab[tab["variant"] == variant].reset_index(drop=True)
         if not keys or sub.empty:
             out.add(f"{variant}: no structure swept", False)
             continue
@@ -587,7 +683,7 @@ def rule_observer_structure(th: Th, inp: ClaimInputs) -> Outcome:
         if cfg is None:
             paper_cfg = paper_trial_config("exp1-controllers", variant)
         paper = structure_label({k: config_value(cfg or paper_cfg, k) for k in keys}, keys)
-        kept = sub[(sub["status"] == "ok") & ~_lost_mask(sub)]
+        kept = sub[(sub["status"] == "ok") & ~_lost(sub)]
         means = kept.groupby("structure")["IAE"].mean()
         for s, v in means.items():
             out.num(f"{variant} mean IAE {s}" + (" (paper scenario's)" if s == paper else ""), v)
@@ -605,21 +701,15 @@ def rule_observer_structure(th: Th, inp: ClaimInputs) -> Outcome:
             )
             continue
         c = compare_pair(
-            sub,
-            "structure",
-            paper,
-            best,
-            "IAE",
-            unit="replicate",
-            pair_on=("seed",),
-            lost=_lost_mask(sub),
-            margin=m,
-        )
-        ok = from_outcome(c.decision, LOWER)
-        out.add(
+            sub, "structure", paper, best, "IAE", unit=unit, pair_on=("seed",),
+            lost=_lost(sub), margin=m,
+        )  # fmt: skip
+        judge(
+            out,
             f"{variant}: best structure ({best}) lower than the paper scenario's ({paper}) by "
-            f"more than {m:.0%}: {_comp_text(c)} -> {_state(ok)}",
-            ok,
+            f"more than {m:.0%}",
+            c,
+            LOWER,
         )
     out.note = (
         "The reading 'choosing GRNN over MLP' is the question of table1-order (the same "
@@ -656,36 +746,40 @@ def rule_smoothness(th: Th, inp: ClaimInputs) -> Outcome:
         return out
     w, m = th["window"], th["margin"]
     tv: dict[str, dict[tuple[str, str], float]] = {"initial": {}, "step": {}}
-    lost: dict[str, int] = {}
+    is_lost = run_lost_line(
+        out, st,  # type: ignore[arg-type]
+        lambda r: str(r.metrics.get("saturation", r.value("saturation.kind"))),
+    )  # fmt: skip
+    every: set[str] = set()
     for r in runs:
         sat = str(r.metrics.get("saturation", r.value("saturation.kind")))
         cond = (_value(r.value("controller.gains.b2")), _value(r.value("trajectory.initial_error")))
-        if not r.ok:
-            lost[sat] = lost.get(sat, 0) + 1
+        every.add(str(cond))
+        if is_lost[r.name]:
             continue
         tv["initial"][(sat, str(cond))] = windowed_tv(r.series, 0.0, w)
         t_step = r.value("plant.payload.change.time")
         if t_step is not None:
             tv["step"][(sat, str(cond))] = windowed_tv(r.series, float(t_step), w)
     out.num("unit of analysis", f"the condition (b2 x initial error) of {st.name}")  # type: ignore[union-attr]
-    if lost:
-        out.num(
-            "trials that lost tracking (excluded, their condition with them)",
-            ", ".join(f"{k} {v}" for k, v in sorted(lost.items())),
-        )
     for win, vals in tv.items():
-        conds = sorted({c for (_s, c) in vals})
         for other in OTHER_SATURATIONS:
             d = [
                 rel(vals[(PROPOSED_SATURATION, c)], vals[(other, c)])
-                for c in conds
+                for c in sorted(every)
                 if (PROPOSED_SATURATION, c) in vals and (other, c) in vals
             ]
+            left = len(every) - len(d)
+            dropped = (
+                f"; {left} of {len(every)} conditions left out (a member lost tracking)"
+                if left
+                else ""
+            )
             dec = lower_by(d, m)
             where = f"[0, {w:g}] s" if win == "initial" else f"{w:g} s after the step"
             out.add(
                 f"{where}: total variation of u of sin_atan lower than {other}'s by more "
-                f"than {m:.0%}: {dec.interval()} conditions -> {_state(dec.passed)}",
+                f"than {m:.0%}: {dec.interval()} conditions{dropped} -> {_state(dec.passed)}",
                 dec.passed,
             )
             for s in (PROPOSED_SATURATION, other):
@@ -708,31 +802,21 @@ def rule_alternative(th: Th, inp: ClaimInputs) -> Outcome:
     if st is None or "saturation" not in st.table.columns:
         out.note = "study-saturations not in our results"
         return out
-    df = st.table.reset_index(drop=True)
+    df = _tab(st)
     if not set(SATURATION_NAMES) <= set(df["saturation"]):
         out.note = "study-saturations lacks a saturation"
         return out
     m = th["margin"]
-    lost = _lost_mask(df)
+    lost = _lost(df)
+    lost_line(out, st, df, "saturation")
     conds = _varying(df, st.swept, ("saturation.kind",))
     for other in OTHER_SATURATIONS:
         c = compare_pair(
-            df,
-            "saturation",
-            other,
-            PROPOSED_SATURATION,
-            "IAE",
-            unit="condition",
-            conditions=conds,
-            lost=lost,
-            margin=m,
-        )
-        ok = from_outcome(c.decision, NO_PRACTICAL_DIFFERENCE)
-        out.add(
-            f"IAE(sin_atan) / IAE({other}) - 1 within \u00b1{m:.0%}: {_comp_text(c)} "
-            f"-> {_state(ok)}",
-            ok,
-        )
+            df, "saturation", other, PROPOSED_SATURATION, "IAE", unit="condition",
+            conditions=conds, lost=lost, margin=m,
+        )  # fmt: skip
+        judge(out, f"IAE(sin_atan) / IAE({other}) - 1 within \u00b1{m:.0%}", c,
+              NO_PRACTICAL_DIFFERENCE)  # fmt: skip
     counts = {
         s: (int(lost[(df["saturation"] == s).to_numpy()].sum()), int((df["saturation"] == s).sum()))
         for s in SATURATION_NAMES
@@ -765,31 +849,28 @@ def rule_weight_drift(th: Th, inp: ClaimInputs) -> Outcome:
     if st is None or not need.issubset(st.table.columns):
         out.note = "study-weight-drift not in our results"
         return out
-    df = st.table.reset_index(drop=True)
+    df = _tab(st)
+    lost_line(out, st, df, factor)
+    if "faults.rate" in df.columns:
+        # the fault-free rows are the reference point of the lost rule, not the claim's data
+        df = df[df["faults.rate"].astype(float) > 0].reset_index(drop=True)
     df = df.assign(w_peak=df["w_norm_a_max"].astype(float) + df["w_norm_b_max"].astype(float))
     if not {"saturation", "linear"} <= set(df[factor]):
         out.note = "study-weight-drift lacks the bounded or the unbounded signal"
         return out
     m = th["margin"]
-    lost = _lost_mask(df)
+    lost = _lost(df)
     conds = _varying(df, st.swept, (factor,))
     c = compare_pair(
-        df,
-        factor,
-        "linear",
-        "saturation",
-        "w_peak",
-        unit="replicate",
-        conditions=conds,
-        pair_on=("seed",),
-        lost=lost,
-        margin=m,
-    )
-    ok = from_outcome(c.decision, LOWER)
-    out.add(
-        f"(a) peak weight norm with sin(atan(b2 r)) lower than with the unbounded b2 r by more "
-        f"than {m:.0%}: {_comp_text(c)} -> {_state(ok)}",
-        ok,
+        df, factor, "linear", "saturation", "w_peak", unit=unit_of(st), conditions=conds,
+        pair_on=("seed",), lost=lost, margin=m,
+    )  # fmt: skip
+    judge(
+        out,
+        "(a) peak weight norm with sin(atan(b2 r)) lower than with the unbounded b2 r by more "
+        f"than {m:.0%} (under faults)",
+        c,
+        LOWER,
     )
     out.num(
         "mean peak weight norm bounded / unbounded",
@@ -801,14 +882,14 @@ def rule_weight_drift(th: Th, inp: ClaimInputs) -> Outcome:
     ct = count_test(nb, tb, nu, tu)
     ok2: bool | None = None if nb == nu == 0 else nb < nu
     out.add(
-        f"(b) lost tracking (unit: the trial): bounded {nb}/{tb}, unbounded {nu}/{tu} "
+        f"(b) lost tracking under faults (unit: the trial): bounded {nb}/{tb}, unbounded {nu}/{tu} "
         f"(Fisher p = {ct.p:.3g}): bounded fewer -> {_state(ok2)}"
         + ("; none diverged: no drift to prevent" if ok2 is None else ""),
         ok2,
     )
     cf = inp.study("study-communication-faults")
     if cf is not None and "saturation" in cf.table.columns:
-        lm = _lost_mask(cf.table)
+        lm = study_lost(cf)
         for s in SATURATION_NAMES:
             sel = (cf.table["saturation"] == s).to_numpy()
             out.num(
@@ -918,10 +999,11 @@ def rule_initial_error(th: Th, inp: ClaimInputs) -> Outcome:
     it, m = th["initial_time"], th["margin"]
     st = inp.study("study-initial-error")
     runs = [r for r in (st.runs if st else ()) if r.series is not None]
+    gone = run_lost_line(out, st, lambda r: str(r.metrics.get("saturation", r.name))) if st else {}
     for r in runs:
         label = str(r.metrics.get("saturation", r.name))
-        if not r.ok:
-            out.add(f"{label}: diverged (the largest error is not in the initial time)", False)
+        if gone[r.name]:
+            out.add(f"{label}: lost tracking (the largest error is not in the initial time)", False)
             continue
         a, b = initial_max(r.series, it)
         d = rel(a, b)
@@ -1028,7 +1110,12 @@ def rule_low_pass(th: Th, inp: ClaimInputs) -> Outcome:
     st = inp.study("study-low-pass")
     runs = [r for r in (st.runs if st else ()) if r.series is not None]
     base = next((r for r in runs if r.value("plant.actuator.bandwidth") is None), None)
-    if base is None or not base.ok:
+    gone = (
+        run_lost_line(out, st, lambda r: _value(r.value("plant.actuator.bandwidth")))
+        if st is not None and base is not None
+        else {}
+    )
+    if base is None or gone[base.name]:
         out.note = "study-low-pass (with its unfiltered run and series) not in our results"
         return out
     idx0 = max(float(base.metrics["chatter_pct_u1"]), float(base.metrics["chatter_pct_u2"]))
@@ -1048,7 +1135,7 @@ def rule_low_pass(th: Th, inp: ClaimInputs) -> Outcome:
         bw = r.value("plant.actuator.bandwidth")
         if bw is None:
             continue
-        if not r.ok:
+        if gone[r.name]:
             out.num(f"low-pass {_value(bw)} Hz", "lost tracking")
             continue
         s = r.series

@@ -5,6 +5,7 @@
 # no tanh-vs-sign mismatch at velocity reversals), no payload, no noise. delta = 0, so the ideal
 # weights are 0 and eq. (24) is computed exactly from the series. Sample time swept: the proof is
 # in continuous time, so whatever rise of L - 2/b2 is left must go to 0 as Ts -> 0.
+# Tracking lost: diverged, or IAE above 10 x the run's at the paper scenario's Ts = 1 ms.
 # 4 sample times x 1 trial of T = 10 s (one reference period), series stored for the report.
 # Expected runtime: a few seconds (compile included).
 base: ../paper/exp1-controllers.yaml
@@ -24,3 +25,6 @@ sweep:
     timing.Ts: [0.004, 0.002, 0.001, 0.0005]   # [s]
   replicates: 1
   store_series: true
+  exclusion:
+    reference: {timing.Ts: 0.001}
+    factor: 10

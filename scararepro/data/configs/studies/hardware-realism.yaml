@@ -15,7 +15,9 @@
 # No point is chosen to match a row: the grid was written before any of it ran, and the
 # verdict rule (docs/model.md 6.1) was fixed with it. Replicates differ by seeded position
 # noise of 1e-5 rad (a 19-bit encoder's level; no velocity noise, so that the difference
-# estimate is comparable), paired on seed.
+# estimate is comparable) and by what a real repetition varies (replicate_design, as
+# study-saturations: initial error, start on the "8", friction), paired on seed: the per-plant
+# intervals are over repetitions of the experiment, not over noise draws only.
 # 3 saturations x 33 points x 10 replicates = 990 trials of T = 50 s, substeps 2 (the
 # stiffest joint needs h < 0.7 ms).
 # Expected runtime: ~2 min on 2 cores with the compiled engine.
@@ -88,7 +90,15 @@ sweep:
       null, {static_scale: 1.5, stribeck_velocity: 0.02}]
   replicates: 10
   base_seed: 0
-  unit: condition            # replicates differ by noise only: each plant is one condition
+  unit: replicate            # replicates draw the design below: the replicate pair per plant
   exclusion:                 # the tracking-lost rule of docs/model.md 6.1
     reference: {notes: ideal plant}
     factor: 10
+  replicate_design:            # what a real repetition varies besides the noise seed
+    seed: 20
+    draws:
+      trajectory.initial_error: {dist: uniform, low: -0.05, high: 0.05, size: 2}   # [rad]
+      trajectory.phase: {dist: uniform, low: 0.0, high: 10.0,                       # t0 [s]
+                         scale: [0.6283185307179586, 1.2566370614359172]}         # omega [rad/s]
+      plant.friction.viscous_scale: {dist: uniform, low: 1.1, high: 1.3}
+      plant.friction.coulomb_scale: {dist: uniform, low: 1.3, high: 1.7}

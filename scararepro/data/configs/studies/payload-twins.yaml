@@ -5,7 +5,8 @@
 # matter in this model: the mismatch the observer learns is about 50 times the +0.5 kg step).
 # Same noise seed within a draw, so the extra IAE of a change is IAE(change) - IAE(twin).
 # The unit of analysis is the draw (its change time); a mid-run payload step is our reading of
-# the paper's "variations in the dynamics" (docs/model.md 4).
+# the paper's "variations in the dynamics" (docs/model.md 4). Tracking lost: diverged, or IAE
+# above 10 x the twin's (same controller and draw).
 # 2 controllers x 3 masses x 8 draws = 48 trials of T = 50 s.
 # Expected runtime: ~10 s on 2 cores with the compiled engine.
 base: ../paper/exp1-controllers.yaml
@@ -27,3 +28,6 @@ sweep:
       plant.payload.change.time: {dist: uniform, low: 15.0, high: 35.0}   # [s]
   replicates: 1
   base_seed: 0
+  exclusion:
+    reference: {plant.payload.change.mass: 0.5}   # the twin, per draw
+    factor: 10
