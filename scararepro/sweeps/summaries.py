@@ -16,13 +16,13 @@ pooled on purpose, and :func:`pooled_over` says so in words.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from scararepro.core.exclusion import reference_iae, tracking_lost
+from scararepro.core.exclusion import LostCount, lost_counts, reference_iae, tracking_lost
 from scararepro.core.stats import BOOTSTRAP_METHOD, MeanCI, bootstrap_mean_ci
 from scararepro.sweeps.spec import SweepSpec
 
@@ -126,36 +126,31 @@ def pooled_over(spec: SweepSpec, df: Any) -> str:
 
 
 @dataclass(frozen=True)
-class SummaryRow:
-    """One group of the per-level table."""
+class SummaryRow(LostCount):
+    """One group of the per-level table: the counts of
+    :class:`~scararepro.core.exclusion.LostCount` (one definition of them), the mean IAE of
+    the kept trials with its bootstrap interval, and their median."""
 
-    group: tuple
-    trials: int
-    kept: int
-    lost: int
-    diverged: int
-    errors: int
     mean: MeanCI
     median: float
 
 
 def summary_rows(df: Any, spec: SweepSpec, lost: np.ndarray | None = None,
                  keys: Sequence[str] | None = None) -> list[SummaryRow]:  # fmt: skip
-    """Per group of ``keys`` (default :func:`group_keys`): counts, and the mean IAE of the
-    kept trials with its bootstrap interval and the median."""
+    """Per group of ``keys`` (default :func:`group_keys`): counts
+    (:func:`scararepro.core.exclusion.lost_counts`), and the mean IAE of the kept trials
+    with its bootstrap interval and the median."""
     mask = lost_mask(df, spec) if lost is None else np.asarray(lost, dtype=bool)
     keys = list(keys) if keys is not None else group_keys(spec, df)
+    counts = lost_counts(df, keys, mask)
     d = df.assign(__lost__=mask)
     out = []
-    for key, g in d.groupby(keys, sort=True, dropna=False):
-        key = key if isinstance(key, tuple) else (key,)
+    for c, (_key, g) in zip(counts, d.groupby(keys, sort=True, dropna=False), strict=True):
         keep = (g["status"] == "ok") & ~g["__lost__"]
         v = g.loc[keep, "IAE"].to_numpy(float)
         out.append(
             SummaryRow(
-                group=key, trials=len(g), kept=int(keep.sum()), lost=int(g["__lost__"].sum()),
-                diverged=int((g["status"] == "diverged").sum()),
-                errors=int((g["status"] == "error").sum()), mean=bootstrap_mean_ci(v),
+                **asdict(c), mean=bootstrap_mean_ci(v),
                 median=float(np.median(v)) if v.size else float("nan"),
             )
         )  # fmt: skip
