@@ -259,6 +259,42 @@ def test_table2_similar_each_verdict():
     assert v.verdict == P and [c.passed for c in v.checks] == [True, False, False]
 
 
+def knees_study(level: dict[str, float], lost: dict[str, int] | None = None, wobble=0.01) -> Study:
+    """study-saturation-knees: 3 knees x 3 saturations x 10 replicates (a design drawn)."""
+    rows = []
+    for knee in ("knee 0.45", "knee 0.18", "knee 0.09"):
+        for s in ("sat", "tanh", "sin_atan"):
+            for r in range(10):
+                bad = r < (lost or {}).get(s, 0) and knee == "knee 0.09"
+                x = level[s] * (1 + wobble * math.sin(3 * r + len(s)))
+                rows.append({"variant": "sin_atan", "saturation": s, "notes": knee, "seed": r,
+                             "status": "diverged" if bad else "ok", "IAE": x})  # fmt: skip
+    sp = spec(zip={"notes": ["knee 0.45", "knee 0.18", "knee 0.09"]},
+              reference={"notes": "knee 0.18"}, reps=10)  # fmt: skip
+    return Study("study-saturation-knees", pd.DataFrame(rows), ("notes",), spec=sp)
+
+
+def test_table2_at_matched_knees_each_verdict():
+    """Check (d) alone: sat worst at matched knees (reproduced), sat best (not reproduced),
+    an interval across the margin (inconclusive); a saturation that loses tracking
+    significantly more often than sat fails even where its kept IAE is lower."""
+
+    def one(st):
+        v = verdict("table2-similar", ClaimInputs(studies={"study-saturation-knees": st}))
+        assert len(v.checks) == 1 and v.checks[0].text.startswith("(d) at matched knees")
+        return v
+
+    assert one(knees_study({"sat": 2.0, "tanh": 1.4, "sin_atan": 1.0})).verdict == R
+    assert one(knees_study({"sat": 1.0, "tanh": 1.4, "sin_atan": 2.0})).verdict == N
+    noisy = knees_study({"sat": 1.0, "tanh": 0.97, "sin_atan": 0.97}, wobble=0.3)
+    assert one(noisy).verdict == INC
+    v = one(knees_study({"sat": 2.0, "tanh": 1.4, "sin_atan": 1.0}, lost={"sin_atan": 8}))
+    assert v.verdict == N and "lost tracking in 8/30 trials, sat in 0/30" in v.checks[0].text
+    assert "8 excluded" in v.checks[0].text  # the pairs left out are counted
+    v = one(knees_study({"sat": 2.0, "tanh": 1.4, "sin_atan": 1.0}, lost={"sin_atan": 1}))
+    assert v.verdict == R  # 1/30 against 0/30 is no difference (Fisher p = 1)
+
+
 # ----------------------------------------------------------------------------- chattering
 def test_chattering_joint_two_decides_and_joint_one_is_undecided():
     def exp(u1, u2):
@@ -279,17 +315,36 @@ def test_chattering_joint_two_decides_and_joint_one_is_undecided():
 
 
 # ----------------------------------------------------------------------------- convergence
-def exact_runs(rises: dict[float, float]) -> Study:
-    """Exact-model runs whose V = L - 2/b2 falls, with one bump of the given relative size."""
+def exact_runs(rises: dict[float, float], free: dict[float, float] | None = None) -> Study:
+    """Exact-model runs whose V = L - 2/b2 falls, with one bump of the given relative size
+    (``free``: the same on the Coulomb-free exact model)."""
     runs = []
-    for ts, bump in rises.items():
+    items = [(ts, b, False) for ts, b in rises.items()]
+    items += [(ts, b, True) for ts, b in (free or {}).items()]
+    for ts, bump, no_coulomb in items:
         t = np.linspace(0.0, 10.0, 201)
         v = np.exp(-t)  # V(0) = 1, through e1: V = e1^2 / 2 with r = 0 (L - 2/b2 = e^2 / 2)
         v[100:] += bump * np.exp(-t[100:] + t[100])
         e1 = np.sqrt(2.0 * v)
         cfg = {"timing": {"Ts": ts}, "controller": {"gains": {"b2": 5.0, "b3": 1.0, "b4": 1.0}}}
-        runs.append(ok_run(f"Ts={ts}", series(t, e1=e1), cfg))
+        if no_coulomb:
+            cfg["plant"] = {"friction": {"coulomb_scale": 0.0}}
+            cfg["controller"]["nominal"] = {"coulomb": [0.0, 0.0]}
+        runs.append(ok_run(f"Ts={ts} free={no_coulomb}", series(t, e1=e1), cfg))
     return Study("study-exact-model", pd.DataFrame(), ("timing.Ts",), tuple(runs))
+
+
+def test_convergence_is_judged_on_the_coulomb_free_exact_model():
+    """With both exact models stored, (b) is decided on the Coulomb-free one; the sign()
+    model's rises are shown, not decided (they come from the discontinuity at reversals)."""
+    both = exact_runs({0.004: 0.5, 0.001: 0.5}, free={0.004: 0.0, 0.001: 0.0})
+    v = verdict("asymptotic-convergence", ClaimInputs(studies={"study-exact-model": both}))
+    (b,) = v.checks
+    assert b.passed is True and "Coulomb-free" in b.text
+    assert any("sign() Coulomb (shown, not decided)" in k for k, _ in v.numbers)
+    bad = exact_runs({0.004: 0.0, 0.001: 0.0}, free={0.004: 0.2, 0.001: 0.2})
+    v = verdict("asymptotic-convergence", ClaimInputs(studies={"study-exact-model": bad}))
+    assert v.checks[0].passed is False  # the Coulomb-free rise decides, not the sign() one
 
 
 def long_run(final: float) -> Study:
@@ -406,6 +461,39 @@ def test_robustness_without_any_change_cannot_pass():
         "robustness-payload", ClaimInputs(studies={"study-payload-twins": twins(zero, zero)})
     )
     assert v.verdict != R
+
+
+def range_study(extra: dict[str, float], lost_grnn: int = 0, wobble: float = 0.02) -> Study:
+    """study-payload-range: 2 controllers x masses 0.5 (twin), 5, 20, 40 kg x 6 replicates;
+    IAE = 10 + extra[controller] x mass (per replicate a small wobble)."""
+    rows = []
+    for v in ("grnn_smc", "nonadaptive_smc"):
+        for mass in (0.5, 5.0, 20.0, 40.0):
+            for r in range(6):
+                x = 10.0 + extra[v] * mass * (1 + wobble * math.sin(5 * r + mass + len(v)))
+                bad = v == "grnn_smc" and mass == 40.0 and r < lost_grnn
+                rows.append({"variant": v, "plant.payload.mass": mass, "seed": r,
+                             "status": "diverged" if bad else "ok", "IAE": x})  # fmt: skip
+    sp = spec({"plant.payload.mass": [0.5, 5.0, 20.0, 40.0]},
+              {"plant.payload.mass": 0.5}, reps=6)  # fmt: skip
+    return Study("study-payload-range", pd.DataFrame(rows), ("plant.payload.mass",), spec=sp)
+
+
+def test_robustness_constant_payload_range_each_verdict():
+    """Check (c) alone: GRNN-SMC's extra IAE of a heavier constant payload against the SMC's
+    on the same replicates; losing tracking significantly more often fails."""
+
+    def one(st):
+        v = verdict("robustness-payload", ClaimInputs(studies={"study-payload-range": st}))
+        assert len(v.checks) == 1 and v.checks[0].text.startswith("(c) constant payload")
+        return v
+
+    assert one(range_study({"grnn_smc": 0.5, "nonadaptive_smc": 1.0})).verdict == R
+    assert one(range_study({"grnn_smc": 1.0, "nonadaptive_smc": 0.5})).verdict == N
+    assert one(range_study({"grnn_smc": 1.0, "nonadaptive_smc": 1.0}, wobble=0.5)).verdict == INC
+    v = one(range_study({"grnn_smc": 0.5, "nonadaptive_smc": 1.0}, lost_grnn=6))
+    assert v.verdict == N, v.checks[0].text
+    assert "6 pairs left out" in v.checks[0].text and "grnn_smc 6/18" in v.checks[0].text
 
 
 # ----------------------------------------------------------------------------- structure

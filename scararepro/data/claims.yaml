@@ -47,6 +47,9 @@ claims:
       - "the MLP's feature scaling (controller.mlp.feature_scaling: sqrt_width, docs/model.md 2.5)"
       - "equal adaptation gains b3, b4 for the GRNN and the MLP (the paper gives neither network's gains)"
       - "the GRNN's grid of centres and spread, and the MLP's width (the paper specifies neither network, docs/model.md 6)"
+      - "the replicate design of study-controllers (initial error +-0.05 rad, start on the '8', friction 1.1-1.3 / 1.3-1.7 x nominal) that makes the replicate pair the unit"
+      - "the tracking-lost rule: 10 x the same controller's mean IAE at the paper gains (docs/sweeps.md)"
+      - "the sample time Ts = 1 ms and T = 50 s of the paper scenario (the paper gives neither, docs/model.md 3.9)"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
     changes:
       - date: "2026-12-18"
@@ -71,6 +74,7 @@ claims:
     depends_on:
       - "the MLP's feature scaling (sqrt_width, docs/model.md 2.5) and equal b3, b4"
       - "our run length T = 50 s (ITAE weights late errors by t; the paper gives no T, docs/model.md 3.9)"
+      - "the replicate design of study-controllers and its tracking-lost rule (as table1-order)"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
     changes:
       - date: "2026-12-18"
@@ -93,6 +97,14 @@ claims:
       Tracking lost: study-saturations' own rule (diverged, or IAE above 10 x the same
       saturation's mean at b2 = 5, payload 0.5 kg), computed on the whole study, counts
       per saturation shown.
+      (d) sat gives the largest IAE at matched knees (study-saturation-knees: each
+      saturation at the b2 that puts its knee, the |x| where s reaches 90 % of its
+      bound, at the same |r| as sat's at b2 = 2, 5, 10; unit the replicate pair on seed
+      within a knee, its replicate design drawing initial error, start and friction):
+      tanh and sin(atan) lower than sat by more than `margin` (lower_by); a saturation
+      that lost tracking in more trials than sat (Fisher's exact test, p < 0.05, unit
+      the trial) fails, as a lost trial's error is the largest. In (c), a b2 where some
+      trial lost tracking is not a candidate best gain.
     thresholds:
       margin_similar:
         value: 0.05
@@ -106,12 +118,17 @@ claims:
       - "equal gains b1, b2, xi for the three saturations at equal gains (check b): sat >= tanh >= sin(atan) pointwise, so sat applies the strongest correction (docs/model.md 6)"
       - "the b2 grid of study-saturations as the tuning rule of check (c)"
       - "our plant without the SR-800's unmodelled hardware (docs/model.md 6.1)"
+      - "the knee of a saturation read as the |x| where s(x) reaches 90 % of its bound, and the three knee levels of configs/studies/saturation-knees.yaml (check d)"
+      - "the tracking-lost rule: 10 x the study's reference point's mean IAE (docs/sweeps.md)"
+      - "the replicate designs of study-saturations and study-saturation-knees (initial error, start on the '8', friction ranges)"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
     changes:
       - date: "2026-12-18"
         reason: "issue 21: the rule lived in code (report/claims.py, 10 % threshold) since issue 2; moved here with the paper-derived 5 % margin, condition units, and each saturation at its own best gain"
       - date: "2026-12-18"
         reason: "issue 20 (point 2): the claims applied the tracking-lost rule without the reference-point IAE multiple; now study-saturations' own rule, on the whole table, with counts"
+      - date: "2026-12-18"
+        reason: "issue 21 (point 1): saturations compared also at matched knees (check (d), study-saturation-knees), besides equal gains (b) and each at its own best gain (c); (c) no longer picks a gain at which trials lost tracking (its mean was over the lucky survivors). Written after a pilot run of the knees study (sat worst at the two lower knees; sin(atan) lost tracking in 10 of 10 replicates at the highest), so not blind to it: the lost-tracking clause follows table1's 'a diverged trial counts as the largest error'"
   - id: chattering
     where: "Section 4.3 (Results), Experiment 2"
     rule: >-
@@ -137,6 +154,7 @@ claims:
     depends_on:
       - "one scalar xi for both joints (the paper's xi is per joint; ours is chosen for joint 1)"
       - "our chattering index (docs/model.md 1); the paper reads 'about 10' off a figure"
+      - "the sample time Ts = 1 ms (the chattering index depends on it) and metrics.chatter_window / chatter_skip"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
     changes:
       - date: "2026-12-18"
@@ -162,6 +180,11 @@ claims:
       Runs that lost tracking under their study's own rule (exact-model: diverged, or
       IAE above 10 x the run's at Ts = 1 ms; long-run: diverged) leave (b) or fail (c),
       counts shown.
+      Check (b) is judged on the Coulomb-free exact model of study-exact-model
+      (plant.friction.coulomb_scale 0 and controller.nominal.coulomb [0, 0]: no
+      discontinuity at velocity reversals in either); the sign() exact model's rises are
+      shown, not decided (without Coulomb-free runs stored, the sign() model decides and
+      the check says so).
     thresholds:
       period:
         value: 10.0
@@ -187,6 +210,8 @@ claims:
       - "the Lyapunov candidate L of eq. (24) as computed from the series (docs/model.md, 'The Lyapunov function of the stability proof')"
       - "the sample time Ts = 1 ms of the paper scenario (the paper gives none, docs/model.md 3.9) and the exact-model study's Ts sweep"
       - "the exact model's sign() Coulomb term in the plant (a Coulomb-free exact model would need a controller-model option we do not have)"
+      - "the Coulomb-free exact model for check (b) (plant.friction.coulomb_scale 0, controller.nominal.coulomb [0, 0]); the sign() model is shown only"
+      - "T = 200 s for the long run (configs/studies/long-run.yaml) and the period ending at 50 s as its reference"
     registered: {date: "2026-12-15", commit: c3fd8752de762850edc929401223a66ae2dff6bd}
     changes:
       - date: "2026-12-15"
@@ -198,6 +223,8 @@ claims:
         reason: "wording only: a section reference of docs/model.md corrected, before any verdict under the rule of issue 21"
       - date: "2026-12-18"
         reason: "issue 20 (point 2): the exact-model and long-run runs are judged lost by their study's own rule (status only before)"
+      - date: "2026-12-18"
+        reason: "issue 21 (point 1): (b) on a Coulomb-free exact model (controller.nominal.coulomb, an existing option; the plant's coulomb_scale 0), since 99.7 % of L's rises on the sign() model sit at velocity reversals; the sign() model is shown"
   - id: robustness-payload
     where: "Section 4.3 (Results), last paragraph"
     text: "The good results obtained, despite the nonlinearities and uncertainties of the model, together with the variations in the dynamics of the robot, show the level of robustness of the proposed GRNN-SMC controller."
@@ -215,6 +242,13 @@ claims:
       check. Recovery is shown, not decided.
       Tracking lost: the study's own rule (diverged, or IAE above 10 x the twin's of the
       same controller and draw); each check says how many draws it left out and why.
+      (c) A constant payload over a range, with the non-adaptive SMC as well as GRNN-SMC
+      (study-payload-range: 0.5, 5, 20, 40 kg, no mid-run step; replicate design drawing
+      initial error, start and friction): per replicate and heavier mass (the unit), the
+      extra IAE over the same replicate at 0.5 kg, d = extra(GRNN-SMC) / extra(non-
+      adaptive SMC) - 1; GRNN-SMC's lower by more than `margin` (lower_by); losing
+      tracking at the heavier masses in more trials than the SMC (Fisher's exact test, p
+      < 0.05) fails.
     thresholds:
       margin:
         value: 0.05
@@ -227,6 +261,8 @@ claims:
     depends_on:
       - "the payload interpretation: a mid-run step of the tip mass is our reading; the paper mentions the payload only in Sec. 3.3 ('mass variation of the payload')"
       - "the size of the large change (40 kg, sized to matter against the mismatch the observer learns; configs/studies/payload-twins.yaml)"
+      - "the constant masses of configs/studies/payload-range.yaml (0.5-40 kg) for check (c)"
+      - "the tracking-lost rule with the twin (or the 0.5 kg replicate) as reference point (docs/sweeps.md)"
     registered: {date: "2026-12-15", commit: c3fd8752de762850edc929401223a66ae2dff6bd}
     changes:
       - date: "2026-12-18"
@@ -236,6 +272,8 @@ claims:
         reason: "issue 21, after the first verdicts: the old rule could not fail. The +0.5 kg step is about 1/50 of the mismatch the observer learns; four of six checks were recovery times that are 0 whenever ||e|| never leaves the band, and the other two compared the error after the step with before it while GRNN's error still falls each period, so all six passed with no step at all. Now: twin runs without the change, a change sized to matter, the absolute extra IAE decisive"
       - date: "2026-12-18"
         reason: "issue 20 (point 2): lost tracking now the study's own rule (the twin as reference point, with the IAE multiple), and the draws left out are counted in each check"
+      - date: "2026-12-18"
+        reason: "issue 21 (point 1): a constant-payload range with the SMC as well as the GRNN (check (c), study-payload-range), so that robustness does not rest on the mid-run step interpretation alone"
   - id: observer-structure
     where: "Section 4.3 (Results), last paragraph"
     text: "Another interesting observation is that the selection of the neural net structure of the estimator can improve the accuracy of the proposed control."
@@ -261,6 +299,8 @@ claims:
     depends_on:
       - "the five structures of configs/studies/observer-structure.yaml (the paper names none)"
       - "the MLP's feature scaling (sqrt_width, docs/model.md 2.5)"
+      - "the replicate design of study-observer-structure (initial error, start on the '8', friction) and its tracking-lost rule (10 x the paper structure's mean IAE)"
+      - "the best structure chosen on the same data it is tested on (no held-out replicates)"
     registered: {date: "2026-12-15", commit: c3fd8752de762850edc929401223a66ae2dff6bd}
     changes:
       - date: "2026-12-18"
@@ -293,6 +333,7 @@ claims:
     depends_on:
       - "total variation of u as the measure of 'smoother' (docs/model.md 1)"
       - "equal gains for the three saturations; the +10 kg step and the initial errors of configs/studies/smoothness.yaml"
+      - "the tracking-lost rule of study-smoothness (10 x the same saturation's IAE at b2 = 5)"
     registered: {date: "2026-12-15", commit: c3fd8752de762850edc929401223a66ae2dff6bd}
     changes:
       - date: "2026-12-18"
@@ -321,6 +362,7 @@ claims:
     depends_on:
       - "equal gains for the three saturations, over the b2 grid of study-saturations"
       - "the tracking-lost rule (scararepro.core.exclusion: diverged, or IAE above 10 x the reference)"
+      - "the replicate design of study-saturations (initial error, start on the '8', friction ranges)"
     registered: {date: "2026-12-15", commit: c3fd8752de762850edc929401223a66ae2dff6bd}
     changes:
       - date: "2026-12-18"
@@ -353,6 +395,8 @@ claims:
     depends_on:
       - "the fault model: stale measurements or held commands for 20 samples (docs/model.md 2.7)"
       - "the unbounded adaptation signal b2 r as the control (controller.adaptation_signal: linear, docs/model.md 2.2)"
+      - "the replicate design of study-weight-drift and its fault-free reference point (rate 0) for the tracking-lost rule"
+      - "sin(atan) as the saturation of the bounded signal (the paper's proposal); sat and tanh are in study-communication-faults, shown"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
     changes:
       - date: "2026-12-18"
@@ -384,6 +428,7 @@ claims:
     depends_on:
       - "delta as the rigid plant's acceleration mismatch at the sampled state and command (docs/model.md 2.1); the hardware options' dynamics are not in it"
       - "where delta_hat enters the law (u = ... - M^ delta_hat, docs/model.md 2.1)"
+      - "Experiment 1's paper scenario (payload step at 25 s, friction 1.2 / 1.5 x nominal) as the mismatch to estimate"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
   - id: initial-error-maximum
     where: "Section 4.3 (Results), Figure 10"
@@ -409,6 +454,7 @@ claims:
     depends_on:
       - "'the initial time' read as the first 5 s"
       - "the observer starting from zero weights (docs/model.md 2.4)"
+      - "Experiment 2's gains and saturations (three trials, one each)"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
     changes:
       - date: "2026-12-18"
@@ -439,6 +485,7 @@ claims:
     depends_on:
       - "our reading of Figs. 8 and 13 as the tables' statements; the paper states no claim on them"
       - "the 95th percentile of ||e|| per period as the width of the distribution"
+      - "one run per controller / saturation (Experiments 1 and 2), the unit being its periods"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
   - id: low-pass-filter
     where: "Section 4.2 (Results), Figure 7"
@@ -470,6 +517,7 @@ claims:
     depends_on:
       - "the low-pass filter as the drive's first-order lag (plant.actuator.bandwidth); the paper gives no filter"
       - "our chattering index (docs/model.md 1)"
+      - "the cut-offs 100, 50, 20 Hz of configs/studies/low-pass.yaml and the tracking-lost rule with the unfiltered run as reference"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
     changes:
       - date: "2026-12-18"

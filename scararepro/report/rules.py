@@ -20,6 +20,7 @@ import numpy as np
 
 from scararepro.core.conditions import LOWER, NO_PRACTICAL_DIFFERENCE, UnitComparison, compare_pair
 from scararepro.core.exclusion import count_test, lost_counts
+from scararepro.core.stats import EQUIVALENCE_ALPHA
 from scararepro.report.claims import (
     ADAPTIVE_TRIAL,
     BASELINE_TRIAL,
@@ -264,11 +265,15 @@ def rule_table1_itae_order(th: Th, inp: ClaimInputs) -> Outcome:
 
 # ----------------------------------------------------------------------------- Table 2
 def _sat_condition_means(st: Study) -> Any:
-    """Mean IAE per (b2, payload, saturation) over the kept trials of study-saturations."""
+    """Mean IAE per (b2, payload, saturation) of study-saturations, over conditions where no
+    trial lost tracking (a gain that loses the arm in some repetition is no tuning choice,
+    and a mean over its survivors would compare the lucky draws)."""
     df = _tab(st)
-    keep = (df["status"] == "ok").to_numpy() & ~_lost(df)
     keys = [k for k in ("controller.gains.b2", "plant.payload.mass") if k in df.columns]
-    return df[keep].groupby([*keys, "saturation"])["IAE"].mean(), keys
+    g = df.assign(__bad__=_lost(df) | (df["status"] != "ok").to_numpy())
+    g = g.groupby([*keys, "saturation"])
+    means = g["IAE"].mean().where(~g["__bad__"].any())
+    return means.dropna(), keys
 
 
 def rule_table2_similar(th: Th, inp: ClaimInputs) -> Outcome:
@@ -372,9 +377,55 @@ def rule_table2_similar(th: Th, inp: ClaimInputs) -> Outcome:
                     f"{st.name}: best mean IAE of {s} per payload mass",
                     ", ".join(_fmt(float(x)) for x in best[s]),
                 )
+    _knees_check(out, m, inp.study("study-saturation-knees"))
     if not out.checks:
         out.note = "Experiment 2 and study-saturations not in our results"
     return out
+
+
+def _knees_check(out: Outcome, m: float, st: Study | None) -> None:
+    """(d) at matched knees (study-saturation-knees): tanh and sin_atan lower than sat by
+    more than ``m``; a saturation that lost tracking in more trials than sat (Fisher's exact
+    test, p < alpha; unit: the trial) fails: a lost trial's error is the largest."""
+    if st is None or not {"saturation", "notes", "seed", "IAE"}.issubset(st.table.columns):
+        return
+    df = _tab(st)
+    if not set(SATURATION_NAMES) <= set(df["saturation"]):
+        return
+    lost_line(out, st, df, "saturation")
+    n_lost = {s: int(_lost(df)[(df["saturation"] == s).to_numpy()].sum()) for s in SATURATION_NAMES}
+    parts, states = [], []
+    for o in BELOW_SAT:
+        c = compare_pair(
+            df, "saturation", "sat", o, "IAE", unit=unit_of(st), conditions=["notes"],
+            pair_on=("seed",), lost=_lost(df), margin=m,
+        )  # fmt: skip
+        ok = from_outcome(c.decision, LOWER)
+        n_o, n_s = (int((df["saturation"] == s).sum()) for s in (o, "sat"))
+        ct = count_test(n_lost[o], n_o, n_lost["sat"], n_s)
+        more = n_lost[o] > n_lost["sat"] and ct.p < EQUIVALENCE_ALPHA
+        if more:
+            ok = False
+        parts.append(
+            f"{o} {_comp_text(c)}"
+            + (
+                f"; lost tracking in {n_lost[o]}/{n_o} trials, sat in {n_lost['sat']}/{n_s} "
+                f"(Fisher p = {ct.p:.3g})"
+                if n_lost[o] or n_lost["sat"]
+                else ""
+            )
+        )
+        states.append(ok)
+    ok_all = _all_states(states)
+    out.add(
+        f"(d) at matched knees ({st.name}: each saturation at the b2 that puts its 90 % knee "
+        f"at the same |r|): tanh and sin_atan lower than sat by more than {m:.0%}, and lost "
+        f"tracking no more often: {'; '.join(parts)} -> {_state(ok_all)}",
+        ok_all,
+    )
+    kept = df[(df["status"] == "ok").to_numpy() & ~_lost(df)]
+    for (knee, s), v in kept.groupby(["notes", "saturation"])["IAE"].mean().items():
+        out.num(f"{st.name}: mean IAE {s} at {knee} (kept trials)", v)
 
 
 def _study_at(st: Study | None, key: str, value: Any) -> Any:
@@ -466,6 +517,24 @@ def lyapunov_v(run: Run) -> np.ndarray:
     return lyapunov_trace(run.series, b2, b3, b4) - 2.0 / b2
 
 
+def coulomb_free(run: Run) -> bool:
+    """Neither the plant nor the controller's model of ``run`` has a Coulomb term
+    (``plant.friction.coulomb_scale: 0`` and ``controller.nominal.coulomb: [0, 0]``).
+
+    >>> coulomb_free(Run("x", {}, {"plant": {"friction": {"coulomb_scale": 0.0}},
+    ...                            "controller": {"nominal": {"coulomb": [0.0, 0.0]}}}))
+    True
+    >>> coulomb_free(Run("x", {}, {"plant": {"friction": {"coulomb_scale": 0.0}}}))
+    False
+    """
+    plant = run.value("plant.friction.coulomb_scale")
+    ctl = run.value("controller.nominal.coulomb")
+    if plant is None or ctl is None:
+        return False
+    vals = ctl if isinstance(ctl, list | tuple) else [ctl]
+    return float(plant) == 0.0 and all(float(v) == 0.0 for v in vals)
+
+
 def _late_ratio(t: np.ndarray, e: np.ndarray, period: float, late_end: float) -> float:
     last = e[t > t[-1] - period].mean()
     ref = e[(t > late_end - period) & (t <= late_end)]
@@ -492,13 +561,23 @@ def rule_convergence(th: Th, inp: ClaimInputs) -> Outcome:
         )
     ex = inp.study("study-exact-model")
     ex_lost = run_lost_line(out, ex, lambda r: "GRNN-SMC") if ex is not None else {}
-    runs = [r for r in (ex.runs if ex else ()) if r.series is not None and not ex_lost[r.name]]
+    kept_runs = [r for r in (ex.runs if ex else ()) if r.series is not None and not ex_lost[r.name]]
+    free = [r for r in kept_runs if coulomb_free(r)]
+    runs = free or kept_runs
+    model = "Coulomb-free exact model" if free else "exact model (sign() Coulomb term)"
+    for r in kept_runs:
+        if free and not coulomb_free(r):
+            out.num(
+                f"exact model with sign() Coulomb (shown, not decided), Ts = "
+                f"{float(r.value('timing.Ts', 0.001)) * 1e3:g} ms: largest rise of V / V(0)",
+                running_rise(lyapunov_v(r)),
+            )
     if runs:
         rises = sorted(
             (float(r.value("timing.Ts", 0.001)), running_rise(lyapunov_v(r))) for r in runs
         )
         for ts, rise in rises:
-            out.num(f"exact model, Ts = {ts * 1e3:g} ms: largest rise of V = L - 2/b2 / V(0)", rise)
+            out.num(f"{model}, Ts = {ts * 1e3:g} ms: largest rise of V = L - 2/b2 / V(0)", rise)
         ts_f, rise_f = rises[0]
         rise_c = rises[-1][1]
         if rise_f <= th["rise_tol"]:
@@ -508,7 +587,7 @@ def rule_convergence(th: Th, inp: ClaimInputs) -> Outcome:
         else:
             ok = False
         out.add(
-            f"(b) exact model, finest Ts = {ts_f * 1e3:g} ms: rise of V above its running "
+            f"(b) {model}, finest Ts = {ts_f * 1e3:g} ms: rise of V above its running "
             f"minimum {_fmt(rise_f)} V(0) {'<=' if rise_f <= th['rise_tol'] else '>'} "
             f"{th['rise_tol']:g} V(0); coarsest Ts's rise {_fmt(rise_c)} V(0) "
             f"(shrinks below {th['shrink_ratio']:g}x: "
@@ -546,13 +625,16 @@ def rule_convergence(th: Th, inp: ClaimInputs) -> Outcome:
 
 # ----------------------------------------------------------------------------- robustness
 def _twin_extras(
-    st: Study, variant: str
+    st: Study,
+    variant: str,
+    mass_col: str = "plant.payload.change.mass",
+    time_col: str = "plant.payload.change.time",
 ) -> tuple[dict[float, dict[Any, float]], dict, dict[float, int], int]:
-    """Per change mass, per draw: IAE(change) - IAE(twin); the twin's IAE; per change mass
-    the draws where the change or its twin lost tracking; the number of draws."""
+    """Per mass, per draw: IAE(mass) - IAE(twin), the twin being the smallest mass of
+    ``mass_col`` on the same draw (``time_col``: the change time, or the seed); the twin's
+    IAE; per mass the draws where it or its twin lost tracking; the number of draws."""
     df = _tab(st)
     sub = df[df["variant"] == variant]
-    mass_col, time_col = "plant.payload.change.mass", "plant.payload.change.time"
     masses = sorted(float(x) for x in sub[mass_col].unique())
     twin_m = masses[0]
     lost = _lost(sub)
@@ -583,15 +665,21 @@ def rule_robustness(th: Th, inp: ClaimInputs) -> Outcome:
     out = Outcome()
     st = inp.study("study-payload-twins")
     need = {"variant", "plant.payload.change.mass", "plant.payload.change.time", "IAE"}
+    note = (
+        "A mid-run payload step is our interpretation: the paper mentions the payload "
+        "only in Sec. 3.3 ('mass variation of the payload')."
+    )
     if st is None or not need.issubset(st.table.columns):
-        out.note = "study-payload-twins not in our results"
+        _range_check(out, th, inp.study("study-payload-range"))
+        out.note = "" if out.checks else "study-payload-twins not in our results"
         return out
     m, floor = th["margin"], th["floor"]
     eg, tg, lgs, n_draws = _twin_extras(st, ADAPTIVE_TRIAL)
     en, tn, lns, _n = _twin_extras(st, BASELINE_TRIAL)
     masses = sorted(set(eg) & set(en))
     if not masses:
-        out.note = "study-payload-twins lacks a change or a controller"
+        _range_check(out, th, inp.study("study-payload-range"))
+        out.note = "" if out.checks else "study-payload-twins lacks a change or a controller"
         return out
     out.num("unit of analysis", "the draw (change time), twin and change on the same noise seed")
     lost_line(out, st, _tab(st))
@@ -630,11 +718,61 @@ def rule_robustness(th: Th, inp: ClaimInputs) -> Outcome:
             f"-> {_state(ok)}",
             ok,
         )
-    out.note = (
-        "A mid-run payload step is our interpretation: the paper mentions the payload "
-        "only in Sec. 3.3 ('mass variation of the payload')."
-    )
+    _range_check(out, th, inp.study("study-payload-range"))
+    out.note = note
     return out
+
+
+def _range_check(out: Outcome, th: Th, st: Study | None) -> None:
+    """(c) a constant heavier payload (study-payload-range): per replicate and mass, the
+    extra IAE over the same replicate at the lightest mass; GRNN-SMC's lower than the
+    non-adaptive SMC's by more than the margin; more lost trials (Fisher p < alpha) fails."""
+    need = {"variant", "plant.payload.mass", "seed", "IAE"}
+    if st is None or not need.issubset(st.table.columns):
+        return
+    eg, tg, lgs, n_reps = _twin_extras(st, ADAPTIVE_TRIAL, "plant.payload.mass", "seed")
+    en, tn, lns, _n = _twin_extras(st, BASELINE_TRIAL, "plant.payload.mass", "seed")
+    masses = sorted(set(eg) & set(en))
+    if not masses:
+        return
+    df = _tab(st)
+    lost_line(out, st, df)
+    d, left = [], 0
+    for mass in masses:
+        keys = sorted(set(eg[mass]) & set(en[mass]))
+        left += n_reps - len(keys)
+        d += [rel(eg[mass][k], en[mass][k]) if en[mass][k] > 0 else math.nan for k in keys]
+        xg = float(np.mean([eg[mass][k] for k in keys])) if keys else math.nan
+        xn = float(np.mean([en[mass][k] for k in keys])) if keys else math.nan
+        out.num(f"{st.name}: constant {mass:g} kg, mean extra IAE over the lightest mass "
+                f"{ADAPTIVE_TRIAL} / {BASELINE_TRIAL}", f"{_fmt(xg)} / {_fmt(xn)}")  # fmt: skip
+    heavy = df["plant.payload.mass"].astype(float) > min(float(x) for x in df["plant.payload.mass"])
+    counts = {}
+    for v in (ADAPTIVE_TRIAL, BASELINE_TRIAL):
+        sel = (df["variant"] == v).to_numpy() & heavy.to_numpy()
+        counts[v] = (int(_lost(df)[sel].sum()), int(sel.sum()))
+    ct = count_test(*counts[ADAPTIVE_TRIAL], *counts[BASELINE_TRIAL])
+    dec = lower_by(d, th["margin"])
+    ok = dec.passed
+    more = counts[ADAPTIVE_TRIAL][0] > counts[BASELINE_TRIAL][0] and ct.p < EQUIVALENCE_ALPHA
+    if more:
+        ok = False
+    lost_txt = (
+        f"; lost tracking at the heavier masses {ADAPTIVE_TRIAL} "
+        f"{counts[ADAPTIVE_TRIAL][0]}/{counts[ADAPTIVE_TRIAL][1]}, {BASELINE_TRIAL} "
+        f"{counts[BASELINE_TRIAL][0]}/{counts[BASELINE_TRIAL][1]} (Fisher p = {ct.p:.3g})"
+        if counts[ADAPTIVE_TRIAL][0] or counts[BASELINE_TRIAL][0]
+        else ""
+    )
+    out.add(
+        f"(c) constant payload {', '.join(f'{x:g}' for x in masses)} kg ({st.name}; unit: the "
+        f"replicate pair at a mass, paired on seed with the lightest mass): extra IAE of "
+        f"{ADAPTIVE_TRIAL} lower than {BASELINE_TRIAL}'s by more than {th['margin']:.0%}: "
+        f"{dec.interval()}"
+        + (f"; {left} pairs left out (a member lost tracking)" if left else "")
+        + f"{lost_txt} -> {_state(ok)}",
+        ok,
+    )
 
 
 # ----------------------------------------------------------------------------- structure
