@@ -314,6 +314,38 @@ def test_chattering_joint_two_decides_and_joint_one_is_undecided():
     assert verdict("chattering", two).verdict == P
 
 
+def xi_inputs(chatter: tuple[float, float], xi="[1.0, 4.0]", scalar_u2=None, status="ok"):
+    """Experiment 1's GRNN-SMC whose residual delta - delta_hat peaks at 1 and 4 after the
+    first period (the eq. (31) rule's xi = [1, 4]), and study-xi-rule's one run."""
+    t = np.linspace(0.0, 20.0, 201)
+    d1 = np.where(t >= 10.0, np.sin(t), 9.0)  # the 9 before 10 s is the learning transient
+    d2 = 4.0 * np.cos(t) * (t >= 10.0)
+    ser = series(t, delta1=d1, delta2=d2, delta_hat1=0 * t, delta_hat2=0 * t)
+    m = {"controller": "grnn"}
+    if scalar_u2 is not None:
+        m.update(chatter_pct_u1=10.0, chatter_pct_u2=scalar_u2)
+    tab = pd.DataFrame([{"trial": "grnn_smc", "variant": "grnn_smc", "status": status,
+                         "IAE": 1.0, "controller.gains.xi": xi, "chatter_pct_u1": chatter[0],
+                         "chatter_pct_u2": chatter[1]}])  # fmt: skip
+    st = Study("study-xi-rule", tab, ("controller.gains.xi",), spec=spec(design=False, reps=1))
+    return ClaimInputs(exp1={"grnn_smc": ok_run("grnn_smc", ser, **m)},
+                       studies={"study-xi-rule": st})  # fmt: skip
+
+
+def test_chattering_with_xi_by_eq31_each_verdict():
+    """Check (c): xi_i = max |delta_i - delta_hat_i| after the first period (here [1, 4]), then
+    both joints' chattering decides; a study run at another xi gives no verdict on it."""
+    assert math.isclose(th("chattering", "period"), 10.0)
+    assert verdict("chattering", xi_inputs((10.0, 12.0), scalar_u2=9.0)).verdict == R
+    assert verdict("chattering", xi_inputs((29.0, 42.0), scalar_u2=0.8)).verdict == N
+    assert verdict("chattering", xi_inputs((10.0, 42.0), scalar_u2=9.0)).verdict == P
+    v = verdict("chattering", xi_inputs((10.0, 12.0), xi="[1.0, 0.5]"))
+    assert v.verdict == INC and "not the rule's xi" in v.checks[0].text
+    assert "([0.99999,3.99987]" in v.checks[0].text  # the rule on the stored samples
+    lost = verdict("chattering", xi_inputs((10.0, 12.0), status="diverged"))
+    assert lost.verdict == N and "lost tracking" in lost.checks[0].text
+
+
 # ----------------------------------------------------------------------------- convergence
 def exact_runs(rises: dict[float, float], free: dict[float, float] | None = None) -> Study:
     """Exact-model runs whose V = L - 2/b2 falls, with one bump of the given relative size

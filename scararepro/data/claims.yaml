@@ -138,7 +138,22 @@ claims:
       judged (its values are shown): xi = 0.5 was chosen so that this joint shows about 10 %
       (docs/model.md 4), so it cannot test the claim; the other joint decides (undecided when
       only the calibrated joint was measured).
+      (c) Per-joint xi set by a rule fixed in advance from eq. (31) (Delta_i <= 0 needs
+      xi_i >= |eps_i|): the smallest xi_i for the measured mismatch, max |delta_i -
+      delta_hat_i| of Experiment 1's GRNN-SMC after the first `period`; study-xi-rule
+      runs Experiment 1's GRNN-SMC with it, and both joints' chatter_pct_u_i must lie in
+      [`low`, `high`] % (neither joint is calibrated there). Undecided when the study's
+      xi differs from the rule recomputed on the stored Experiment 1 by more than
+      `xi_tol` (relative), fails when the run lost tracking (its study's rule).
     thresholds:
+      period:
+        value: 10.0
+        unit: s
+        reason: "the first reference period is the observer's learning transient from zero weights (as mismatch-estimation)"
+      xi_tol:
+        value: 0.02
+        unit: "1"
+        reason: "the study's xi is the rule's value rounded to 5 significant digits; 2 % allows the rounding and nothing a code change could move"
       low:
         value: 5.0
         unit: "%"
@@ -155,10 +170,13 @@ claims:
       - "one scalar xi for both joints (the paper's xi is per joint; ours is chosen for joint 1)"
       - "our chattering index (docs/model.md 1); the paper reads 'about 10' off a figure"
       - "the sample time Ts = 1 ms (the chattering index depends on it) and metrics.chatter_window / chatter_skip"
+      - "per-joint xi by eq. (31) for check (c): eps read as delta - delta_hat (the observer's residual, eq. (15)), its maximum after the first period of Experiment 1 (configs/studies/xi-rule.yaml)"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
     changes:
       - date: "2026-12-18"
         reason: "issue 21: the rule lived in code (report/claims.py) since issue 2; moved here; joint 1 (calibrated) is no longer judged, so its pass no longer counts"
+      - date: "2026-12-18"
+        reason: "issue 21 (point 1): the joint-2 failure came from one scalar xi for both joints while the paper's xi is per joint; check (c) sets each joint's xi by a rule fixed from eq. (31) for the measured mismatch and then measures chattering on both joints. Written after one pilot run with that xi (chattering 29 % and 42 %), said here"
   - id: asymptotic-convergence
     where: "Section 5 (Conclusions)"
     text: "The experiments showed that the trajectory followed by the manipulator can be controlled precisely by the use of the proposed method and, at the same time, guarantee the asymptotical convergence."

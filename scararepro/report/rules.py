@@ -493,6 +493,7 @@ def rule_chattering(th: Th, inp: ClaimInputs) -> Outcome:
                 f"[{lo:g}, {hi:g}] %",
                 inside,
             )
+    _xi_rule_check(out, th, inp)
     if calibrated:
         out.note = (
             f"Joint {cal} is not judged ({', '.join(calibrated)}): xi was calibrated "
@@ -503,6 +504,89 @@ def rule_chattering(th: Th, inp: ClaimInputs) -> Outcome:
     if not out.checks:
         out.note = "no GRNN-SMC trial with status ok in our results"
     return out
+
+
+def xi_by_eq31(series: Any, start: float) -> list[float]:
+    """Per joint: the smallest ``xi_i`` with eq. (31)'s ``Delta_i <= 0`` at every stored
+    sample from ``start`` on, i.e. ``max |delta_i - delta_hat_i|`` (NaN without delta).
+
+    >>> import pandas as pd
+    >>> s = pd.DataFrame({"t": [0.0, 1.0, 2.0], "delta1": [9.0, 1.0, -2.0],
+    ...     "delta_hat1": [0.0, 0.5, -1.0], "delta2": [0.0] * 3, "delta_hat2": [0.0] * 3})
+    >>> xi_by_eq31(s, 1.0)
+    [1.0, 0.0]
+    """
+    t = series["t"].to_numpy(float)
+    out = []
+    for i in (1, 2):
+        if f"delta{i}" not in series:
+            out.append(math.nan)
+            continue
+        eps = (series[f"delta{i}"] - series[f"delta_hat{i}"]).to_numpy(float)[t >= start]
+        eps = eps[np.isfinite(eps)]
+        out.append(float(np.abs(eps).max()) if eps.size else math.nan)
+    return out
+
+
+def _xi_of(v: Any) -> list[float] | None:
+    """A stored ``controller.gains.xi`` cell (a number, a list, or its text) as two values."""
+    import json
+
+    if isinstance(v, str):
+        try:
+            v = json.loads(v)
+        except ValueError:
+            return None
+    if isinstance(v, int | float):
+        return [float(v)] * 2
+    if isinstance(v, list | tuple | np.ndarray) and len(v) == 2:
+        return [float(x) for x in v]
+    return None
+
+
+def _xi_rule_check(out: Outcome, th: Th, inp: ClaimInputs) -> None:
+    """(c) per-joint xi by eq. (31) (study-xi-rule): both joints' chattering in the band."""
+    st = inp.study("study-xi-rule")
+    col = "controller.gains.xi"
+    if st is None or not {col, "chatter_pct_u1", "chatter_pct_u2"}.issubset(st.table.columns):
+        return
+    df = _tab(st)
+    row = df.iloc[0]
+    xi = _xi_of(row[col])
+    g = inp.exp1.get(ADAPTIVE_TRIAL)
+    want = xi_by_eq31(g.series, th["period"]) if g is not None and g.series is not None else None
+    lo, hi = th["low"], th["high"]
+    head = f"(c) per-joint xi by eq. (31) ({st.name}, xi = {_value(xi)})"
+    if xi is None:
+        out.add(f"{head}: the study's xi is not a per-joint pair -> undecided", None)
+        return
+    if want is not None and all(math.isfinite(w) for w in want):
+        out.num(
+            f"eq. (31) rule on {ADAPTIVE_TRIAL} of Experiment 1: max |delta_i - delta_hat_i| "
+            f"after {th['period']:g} s",
+            ", ".join(_fmt(w) for w in want),
+        )
+        if any(abs(rel(x, w)) > th["xi_tol"] for x, w in zip(xi, want, strict=True)):
+            rule_xi = _value([round(w, 5) for w in want])
+            out.add(
+                f"{head}: not the rule's xi for this Experiment 1 ({rule_xi}, "
+                f"tolerance {th['xi_tol']:.0%}): set controller.gains.xi in "
+                "configs/studies/xi-rule.yaml to it -> undecided",
+                None,
+            )
+            return
+    if bool(row["__lost__"]):
+        out.add(f"{head}: lost tracking -> fails", False)
+        return
+    for i in (1, 2):
+        v = float(row[f"chatter_pct_u{i}"])
+        inside = lo <= v <= hi
+        out.num(f"{st.name} u{i} chatter % (xi by eq. (31))", v)
+        out.add(
+            f"{head}: u{i} chatter {v:.3g} % {'within' if inside else 'outside'} "
+            f"[{lo:g}, {hi:g}] % -> {_state(inside)}",
+            inside,
+        )
 
 
 # ----------------------------------------------------------------------------- convergence
