@@ -292,21 +292,16 @@ def rule_table2_similar(th: Th, inp: ClaimInputs) -> Outcome:
     if at_b2 is not None:
         conds = _varying(at_b2, st.swept, ("saturation.kind", "controller.gains.b2"))  # type: ignore[union-attr]
         c = compare_pair(
-            at_b2,
-            "saturation",
-            "tanh",
-            PROPOSED_SATURATION,
-            "IAE",
-            unit="condition",
-            conditions=conds,
-            lost=_lost(at_b2),
-            margin=ms,
-        )
-        ok = from_outcome(c.decision, NO_PRACTICAL_DIFFERENCE)
-        out.add(
+            at_b2, "saturation", "tanh", PROPOSED_SATURATION, "IAE", unit="condition",
+            conditions=conds, lost=_lost(at_b2), margin=ms,
+        )  # fmt: skip
+        lost_line(out, st, _tab(st), "saturation")  # type: ignore[arg-type]
+        judge(
+            out,
             f"(a) IAE(sin_atan) / IAE(tanh) - 1 within \u00b1{ms:.0%} ({st.name} at "  # type: ignore[union-attr]
-            f"b2 = {b2:g}): {_comp_text(c)} -> {_state(ok)}",
-            ok,
+            f"b2 = {b2:g})",
+            c,
+            NO_PRACTICAL_DIFFERENCE,
         )
         done = True
     if not done:
