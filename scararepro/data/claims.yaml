@@ -227,7 +227,6 @@ claims:
     depends_on:
       - "the Lyapunov candidate L of eq. (24) as computed from the series (docs/model.md, 'The Lyapunov function of the stability proof')"
       - "the sample time Ts = 1 ms of the paper scenario (the paper gives none, docs/model.md 3.9) and the exact-model study's Ts sweep"
-      - "the exact model's sign() Coulomb term in the plant (a Coulomb-free exact model would need a controller-model option we do not have)"
       - "the Coulomb-free exact model for check (b) (plant.friction.coulomb_scale 0, controller.nominal.coulomb [0, 0]); the sign() model is shown only"
       - "T = 200 s for the long run (configs/studies/long-run.yaml) and the period ending at 50 s as its reference"
     registered: {date: "2026-12-15", commit: c3fd8752de762850edc929401223a66ae2dff6bd}
