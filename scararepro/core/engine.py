@@ -216,6 +216,9 @@ KNOWN_KEYS = frozenset(
         "trajectory.link_lengths", "trajectory.omega", "trajectory.phase",
         "trajectory.smooth_start", "trajectory.space", "faults.rate", "faults.hold_samples",
         "faults.target", "faults.seed",
+        # the plugins a trial uses (what they register is checked in check_supported), and
+        # a plugin reference's options: it reaches the kernel as arrays on the sample grid
+        "plugins", "trajectory.options",
     }
 )  # fmt: skip
 
@@ -224,6 +227,8 @@ KNOWN_KEYS = frozenset(
 #: reference loop and says so (``result.extra["engine_fallback"]``), ``numba`` refuses.
 REFERENCE_ONLY: frozenset[str] = frozenset(
     {"robot", "trajectory.posture", "trajectory.height"}  # a described arm (docs/model.md 2.10)
+    # Python objects of plugins: a hardware effect, an observer's settings (docs/extending.md)
+    | {"plant.effects", "controller.options"}
 )
 
 
@@ -1256,6 +1261,9 @@ def check_supported(cfg: TrialConfig) -> Variants:
             obj = getattr(obj, k)
         if obj not in values:
             raise EngineUnsupported(f"config key {'.'.join(path)} = {obj!r} is not implemented")
+    if cfg.plant.effects:  # the added effects of plugins (hardware.EFFECTS) are Python code
+        kinds = ", ".join(repr(e.kind) for e in cfg.plant.effects)
+        raise EngineUnsupported(f"hardware effect {kinds} (plant.effects) is not compiled")
     for path in _unknown_paths(known_keys()):
         off, value = _off_default(cfg, path)
         if off:

@@ -132,6 +132,8 @@ class _TruePlant:
         q, dq = self.q, self.dq
         if self.kind == "mujoco" and self.mj.bad_values.any():
             return sc.MUJOCO_RESET, math.nan
+        if self.kind == "robot" and self.robot.bad_values.any():
+            return sc.MUJOCO_RESET, math.nan
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
             return sc.NONFINITE_STATE, math.nan
         if self.kind == "elastic" and not np.all(np.isfinite(self.y[4:8])):
@@ -261,9 +263,12 @@ def simulate(cfg: TrialConfig, progress=None) -> SimResult:
         vel = hw.VelocityEstimator(beta, ts, *plant.sensed())
     qm, dqm = q, dq
     u_sent = np.zeros(nj)
+    effects = hw.make_effects(cfg.plant.effects, ts, nj)  # added effects (plugins), in order
     for k in range(n):
         q, dq = plant.q, plant.dq
         seen = sensor_line.push(plant.sensed())  # what reaches the controller at k
+        for eff in effects:
+            seen = eff.measure(seen[0], seen[1], float(t[k]))
         if faulty[k] and stale_meas:
             if vel is not None:  # the controller keeps the last measurement it received
                 vel.missed()
@@ -290,6 +295,8 @@ def simulate(cfg: TrialConfig, progress=None) -> SimResult:
         if k == k_total:
             break
         applied = command_line.push(u)  # what the drive applies over this sample
+        for eff in effects:
+            applied = eff.command(applied, float(t[k]))
         plant.advance(applied, p_before if t[k] < t_change else p_after, ts, sub)
         code, val = plant.runaway()
         if code != sc.OK:
