@@ -580,6 +580,17 @@ def sweep(
         ),
     ] = None,  # fmt: skip
     set_: SweepSetOpt = None,
+    design_n: Annotated[
+        int | None,
+        typer.Option(
+            "--design-n",
+            min=2,
+            metavar="N",
+            help="Points of the spec's design: (e.g. the full design of a study whose file "
+            "holds a reduced one; a Sobol' design of the same seed extends it, so stored "
+            "trials are reused).",
+        ),
+    ] = None,
     fresh: Annotated[bool, typer.Option(help="Re-run trials even if already stored.")] = False,
     engine: EngineOpt = Engine.auto,
     progress: Annotated[bool, typer.Option(help="Show the progress bar.")] = True,
@@ -595,7 +606,7 @@ def sweep(
     from scararepro.sweeps.spec import load_sweep
 
     try:
-        sw = load_sweep(spec, set_ or [])
+        sw = load_sweep(spec, set_ or [], design_n=design_n)
     except ConfigError as exc:
         fail(str(exc))
         return

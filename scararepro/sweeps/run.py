@@ -109,6 +109,8 @@ def table_row(st: SweepTrial, metrics: Mapping[str, Any]) -> dict[str, Any]:
         row[k] = _cell(v)
     for k, v in st.drawn.items():
         row[k] = _cell(v)
+    for k, v in st.design.items():
+        row[k] = v
     for k in _STATUS_COLUMNS:
         row[k] = metrics.get(k)
     row["config_hash"] = st.config_hash

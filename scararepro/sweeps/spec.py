@@ -68,6 +68,8 @@ from scararepro.config import (
     validate_trial,
 )
 from scararepro.core.exclusion import LOST_FACTOR
+from scararepro.sweeps import unknowns as unk
+from scararepro.sweeps.unknowns import fill_elements
 
 #: Longest trial name (config.TrialConfig.name allows 200 characters).
 _MAX_NAME = 200
@@ -183,6 +185,30 @@ class ExclusionSpec(_Spec):
     factor: Annotated[float, Field(gt=1.0)] = LOST_FACTOR
 
 
+class DesignSpec(_Spec):
+    """A quasi-random design over declared unknowns (scararepro.sweeps.unknowns).
+
+    ``n`` seeded points of ``method`` (``sobol``: scrambled Sobol', ``n`` a power of two, and
+    a longer design of the same seed extends a shorter one, so its trials are reused;
+    ``lhs``: a Latin hypercube) in the unit cube of ``only`` (default: every unknown of the
+    file, minus ``exclude``), each mapped to its range. ``unknowns`` is ``packaged``
+    (``scararepro/data/unknowns.yaml``) or a file relative to the spec.
+    """
+
+    method: Literal["sobol", "lhs"] = "sobol"
+    n: Annotated[int, Field(ge=2, le=1_048_576)]
+    seed: int = 0
+    unknowns: str = Field(default="packaged", min_length=1)
+    only: list[str] | None = None
+    exclude: list[str] = []
+
+    @model_validator(mode="after")
+    def _sizes(self) -> DesignSpec:
+        if self.method == "sobol" and self.n & (self.n - 1):
+            raise ValueError(f"sobol needs n a power of two (its balance), got {self.n}")
+        return self
+
+
 class SweepSpec(_Spec):
     """The ``sweep:`` block; see the module docstring."""
 
@@ -197,6 +223,8 @@ class SweepSpec(_Spec):
     store_series: bool = False
     save_every: Annotated[int, Field(ge=1)] = 20
     replicate_design: ReplicateDesign | None = None
+    #: a quasi-random design over the paper's unknowns (one more axis of points)
+    design: DesignSpec | None = None
     exclusion: ExclusionSpec = ExclusionSpec()
     #: unit of analysis of the tests; default: condition
     unit: Literal["condition", "replicate"] | None = None
@@ -309,6 +337,8 @@ class SweepTrial:
     config: TrialConfig
     #: values of the replicate design's drawn keys for this replicate
     drawn: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    #: the design point (``design_point`` and ``unknown:<name>`` columns), if any
+    design: Mapping[str, Any] = dataclasses.field(default_factory=dict)
 
     @property
     def config_hash(self) -> str:
@@ -402,7 +432,7 @@ def _spec_error(file: str, lines: Mapping[tuple, int], exc: ValidationError) -> 
     loc = tuple(err["loc"])
     msg = err.get("msg", "invalid").removeprefix("Value error, ")
     part = re.match(
-        r"^(grid|zip|random\.params|seed_keys|replicate_design|unit|exclusion): (.*)$", msg
+        r"^(grid|zip|random\.params|seed_keys|replicate_design|design|unit|exclusion): (.*)$", msg
     )
     if not loc and part:  # a whole-spec check that names its part
         loc, msg = tuple(part.group(1).split(".")), part.group(2)
@@ -417,8 +447,96 @@ def _spec_error(file: str, lines: Mapping[tuple, int], exc: ValidationError) -> 
     return ConfigError(f"{file}: {key_path(path)}{at}: {msg}")
 
 
-def load_sweep(path: Path, overrides: list[str] | None = None) -> Sweep:
+# --------------------------------------------------------------------------- bases, design
+def _load_bases(path: Path, base: Any, file: str, lines: Mapping[tuple, int]) -> Experiment:
+    """The base experiment, or several (``base: [a.yaml, b.yaml]``) as one: their trials in
+    order (names must differ; e.g. both paper experiments, paired on every design point)."""
+    files = base if isinstance(base, list) else [base]
+    if not files or not all(isinstance(b, str) and b for b in files):
+        raise ConfigError(
+            f"{file}: base{at_line(lines, ('base',))}: expected a file path or a list of them"
+        )
+    exps = [load_experiment(path.parent / b) for b in files]
+    if len(exps) == 1:
+        return exps[0]
+    seen: dict[str, str] = {}
+    for b, e in zip(files, exps, strict=True):
+        for t in e.trials:
+            if t.name in seen:
+                raise ConfigError(
+                    f"{file}: base{at_line(lines, ('base',))}: trial {t.name!r} is in both "
+                    f"{seen[t.name]} and {b}; the bases' trial names must differ"
+                )
+            seen[t.name] = b
+    return Experiment(
+        name="+".join(e.name for e in exps),
+        description="; ".join(e.description for e in exps),
+        source_path=exps[0].source_path,
+        trials=tuple(t for e in exps for t in e.trials),
+        raw={"bases": [e.raw for e in exps]},
+    )
+
+
+@dataclass(frozen=True)
+class DesignPoints:
+    """The expanded design: per point its index, config keys and table columns."""
+
+    keys: tuple[str, ...] = ()
+    points: tuple[dict[str, Any], ...] = ()
+    columns: tuple[dict[str, Any], ...] = ()
+
+    def rows(self) -> list[tuple[int | None, dict[str, Any], dict[str, Any]]]:
+        """``(index, {key: value}, {column: value})`` per point; one empty row without one."""
+        if not self.points:
+            return [(None, {}, {})]
+        return [(i, p, c) for i, (p, c) in enumerate(zip(self.points, self.columns, strict=True))]
+
+
+def get_path(d: Mapping[str, Any], dotted: str) -> Any:
+    """The value at ``dotted`` in a nested mapping (None where a level is missing)."""
+    cur: Any = d
+    for k in dotted.split("."):
+        cur = cur.get(k) if isinstance(cur, Mapping) else None
+    return cur
+
+
+def design_points(
+    spec: SweepSpec, path: Path, file: str, lines: Mapping[tuple, int]
+) -> DesignPoints:
+    """The spec's design over the unknowns file (none: one empty point); ConfigError naming
+    ``sweep.design`` for an unknown name that the file does not declare."""
+    d = spec.design
+    if d is None:
+        return DesignPoints()
+    src = None if d.unknowns == "packaged" else path.parent / d.unknowns
+    space = unk.load_unknowns(src)
+    for part, names in (("only", d.only or []), ("exclude", d.exclude)):
+        for i, n in enumerate(names):
+            if n not in space.unknowns:
+                where = ("sweep", "design", part, i)
+                raise ConfigError(
+                    f"{file}: {key_path(where)}{at_line(lines, where)}: no unknown {n!r} in "
+                    f"{space.source}; expected one of {list(space.names)}"
+                )
+    chosen = [n for n in (d.only or space.names) if n not in d.exclude]
+    space = space.subset(chosen)
+    u = unk.design_matrix(len(space.names), d.n, method=d.method, seed=d.seed)
+    points, cols = [], []
+    for i, row in enumerate(u):
+        vals = unk.to_values(space, row)
+        points.append(unk.to_point(space, vals))
+        cols.append({"design_point": i, **{f"{unk.COLUMN_PREFIX}{n}": v for n, v in vals.items()}})
+    keys = tuple(points[0]) if points else ()
+    return DesignPoints(keys, tuple(points), tuple(cols))
+
+
+def load_sweep(
+    path: Path, overrides: list[str] | None = None, design_n: int | None = None
+) -> Sweep:
     """Load a sweep spec (embedded ``sweep:`` or own file with ``base:``), expand, validate.
+
+    ``design_n`` replaces the design's ``n`` (``sweep --design-n``: the full design of a
+    study whose file holds a reduced one; a Sobol' design of the same seed extends it).
 
     Raises :class:`scararepro.config.ConfigError` with a one-line message.
     """
@@ -435,10 +553,7 @@ def load_sweep(path: Path, overrides: list[str] | None = None) -> Sweep:
                     f"{file}: {k}{at_line(lines, (k,))}: unknown key; "
                     f"expected one of {sorted(_OWN_FILE_KEYS)}"
                 )
-        base = data["base"]
-        if not isinstance(base, str) or not base:
-            raise ConfigError(f"{file}: base{at_line(lines, ('base',))}: expected a file path")
-        exp = load_experiment(path.parent / base)
+        exp = _load_bases(path, data["base"], file, lines)
         extra_defaults = data.get("defaults") or {}
         if not isinstance(extra_defaults, dict):
             raise ConfigError(
@@ -461,15 +576,23 @@ def load_sweep(path: Path, overrides: list[str] | None = None) -> Sweep:
             f"{file}: sweep{at_line(lines, ('sweep',))}: expected a mapping "
             "with grid, zip, random or replicates"
         )
+    if design_n is not None:
+        if not isinstance(raw.get("design"), dict):
+            raise ConfigError(f"{file}: --design-n: the sweep has no design: block to size")
+        raw = {**raw, "design": {**raw["design"], "n": design_n}}
     try:
         spec = SweepSpec.model_validate(raw)
     except ValidationError as exc:
+        if design_n is not None and any(e["loc"][:1] == ("design",) for e in exc.errors()):
+            msg = str(exc.errors()[0].get("msg", "")).removeprefix("Value error, ")
+            raise ConfigError(f"{file}: --design-n {design_n}: {msg}") from None
         raise _spec_error(file, lines, exc) from None
     name = spec.name or str(default_name)
     if not isinstance(name, str) or "/" in name or not name.strip():
         raise ConfigError(f"{file}: sweep name {name!r}: expected a non-empty name without '/'")
 
     base_trials = list(exp.trials)
+    design = design_points(spec, path, file, lines)
     if spec.variants is not None:
         known = [t.name for t in base_trials]
         for i, v in enumerate(spec.variants):
@@ -486,13 +609,20 @@ def load_sweep(path: Path, overrides: list[str] | None = None) -> Sweep:
         where.update({k: ("sweep", "random", "params", k) for k in spec.random.params})
     seed_where = {k: ("sweep", "seed_keys") for k in spec.seed_keys}
     draw_where = {k: ("sweep", "replicate_design", "draws", k) for k in spec.drawn_keys}
+    for k in design.keys:
+        if k in where or k in spec.seed_keys or k in draw_where:
+            raise ConfigError(
+                f"{file}: sweep.design{at_line(lines, ('sweep', 'design'))}: {k} is set by an "
+                "unknown of the design and also varied elsewhere in the spec"
+            )
+    design_where = {k: ("sweep", "design") for k in design.keys}
     draws = replicate_draws(spec)
     short = _short_keys(spec.swept_keys)
     points = sweep_points(spec)
     reps = spec.replicates
     set_seeds = reps > 1 or spec.base_seed is not None
     sets = parse_overrides(overrides or [])
-    varied = {**where, **(seed_where if set_seeds else {}), **draw_where}
+    varied = {**where, **(seed_where if set_seeds else {}), **draw_where, **design_where}
     for k, _ in sets:
         for key, at in varied.items():
             if k == key or key.startswith(k + ".") or k.startswith(key + "."):
@@ -519,20 +649,27 @@ def load_sweep(path: Path, overrides: list[str] | None = None) -> Sweep:
             origins = {"": ("trials",), **{k: ("--set", k) for k, _ in sets}}
             validate_trial(start, file=file, lines=lines, override_keys={}, key_origins=origins)
         seed0 = spec.base_seed if spec.base_seed is not None else start["timing"]["seed"]
-        for point in points:
+        for point, (di, dpoint, dcols) in product(points, design.rows()):
             for rep in range(reps):
                 d = json.loads(json.dumps(start))
                 for k, v in point.items():
                     set_path(d, k, v)
+                for k, v in dpoint.items():
+                    set_path(d, k, fill_elements(v, get_path(start, k)))
                 if set_seeds:
                     for k in spec.seed_keys:
                         set_path(d, k, seed0 + rep)
                 for k, v in draws[rep].items():
                     set_path(d, k, v)
                 d["name"] = trial_name(base_cfg.name, point, rep if reps > 1 else None, short)
+                if di is not None:
+                    d["name"] += f" d{di}"
                 desc = ", ".join(f"{k}={_fmt_value(v)}" for k, v in point.items())
+                if di is not None:
+                    desc = f"{desc}, " * bool(desc) + f"design point {di}"
                 cfg = _validate_expanded(
-                    d, file=file, lines=lines, where={**where, **seed_where, **draw_where},
+                    d, file=file, lines=lines,
+                    where={**where, **seed_where, **draw_where, **design_where},
                     desc=f"trial {base_cfg.name!r} with {desc or 'no swept keys'}",
                 )  # fmt: skip
                 if cfg.name in names:
@@ -541,7 +678,9 @@ def load_sweep(path: Path, overrides: list[str] | None = None) -> Sweep:
                         "(repeated values in grid/zip/random?)"
                     )
                 names.add(cfg.name)
-                trials.append(SweepTrial(len(trials), base_cfg.name, point, rep, cfg, draws[rep]))
+                trials.append(
+                    SweepTrial(len(trials), base_cfg.name, point, rep, cfg, draws[rep], dcols)
+                )
     return Sweep(name, description, file, spec, raw, tuple(trials), tuple(overrides or ()))
 
 
