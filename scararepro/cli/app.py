@@ -628,6 +628,10 @@ def sweep(
             sw, out, executor=ex, resume=not fresh, engine=engine.value,
             show=progress and not quiet, quiet=quiet or json_, verbose=verbose,
         )  # fmt: skip
+        if code == 0 and summary is not None and summary.complete:
+            from scararepro.cli.space import refine_after_sweep
+
+            refine_after_sweep(sw, out, engine=engine.value, quiet=quiet or json_)
     except ResultsError as exc:
         fail(str(exc))
         return

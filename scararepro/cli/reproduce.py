@@ -135,6 +135,7 @@ def make_plan(root: Path) -> Plan:
 def run_plan(plan: Plan, runs: Path) -> int:
     """Run the experiments, then the sweeps (both resume); return the first non-zero code."""
     from scararepro.cli.console import run_with_console, run_with_progress
+    from scararepro.cli.space import refine_after_sweep
     from scararepro.results.logs import read_trial_log
     from scararepro.sweeps.executors import make_executor
 
@@ -156,6 +157,7 @@ def run_plan(plan: Plan, runs: Path) -> int:
         _, code = run_with_progress(sw, runs, executor=make_executor("local"), resume=True)
         if code:
             return code
+        refine_after_sweep(sw, runs)  # a design study's best-point search (docs/model.md 7)
     return 0
 
 

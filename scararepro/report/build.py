@@ -587,6 +587,17 @@ def _sweep_html(runs_dir: Path, fig_dir: Path):
     return Markup(report_sweep.render(runs_dir, fig_dir))  # noqa: S704 - escaped by render
 
 
+def _space_html(runs_dir: Path, fig_dir: Path, ref) -> tuple[Markup, dict[str, str]]:
+    """The unknowns section (:mod:`scararepro.report.space_section`) and the verdict table's
+    "over the declared space" texts by claim id."""
+    from scararepro.report import space_section
+    from scararepro.report.reference import load_claims
+
+    res = space_section.analyse(runs_dir, ref, load_claims())
+    html = Markup(space_section.render(res, fig_dir))  # noqa: S704 - escaped by render
+    return html, space_section.summary_texts(res)
+
+
 def _differences(paper: dict[str, ExperimentData], ref) -> list[str]:
     """Sentences naming each row where our unit-free numbers differ from the paper's."""
     out = []
@@ -712,6 +723,7 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
     from scararepro.report import hardware_section
 
     hardware_html = Markup(hardware_section.render(runs_dir, ref))  # noqa: S704 - escaped by render
+    space_html, space_shares = _space_html(runs_dir, fig_dir, ref)
     modified = [sec["scenario"] for sec in sections
                 if sec["scenario"] is not None and not sec["scenario"].is_paper]  # fmt: skip
 
@@ -766,6 +778,8 @@ def build_report(runs_dir: Path, out_dir: Path, pdf: bool = True) -> Path:
         docs_link=MODEL_DOC if doc_text is not None else None,
         sweep_html=sweep_html,
         hardware_html=hardware_html,
+        space_html=space_html,
+        space_shares=space_shares,
         modified=modified,
         other=[(e, *metrics_table(e)) for e in other],
         other_figures=other_figures,

@@ -569,6 +569,12 @@ def render(runs_dir: Path, fig_dir: Path) -> str:
     with matplotlib.rc_context(RC):  # type: ignore[arg-type]
         for d, man, df in sweeps:
             name = str(man.get("experiment", d.name))
+            if ((man.get("sweep") or {}).get("spec") or {}).get("design"):
+                out.append(
+                    f"<h3>{_e(name)}</h3><p>A design over the paper's unknowns: its analysis "
+                    'is the section <a href="#unknowns">Where each verdict holds</a>.</p>'
+                )
+                continue
             sid = f"sweep-{_slug(name)}"
             swept = _swept(man, df)
             spec = sweep_spec(man, df)

@@ -177,7 +177,8 @@ def sensitivity(x: np.ndarray, y: np.ndarray, names: Sequence[str], seed: int = 
     Rows: one per name and a last ``(dummy)`` row (a seeded uniform column the output does
     not depend on: the indices' noise floor). Columns: ``S1`` and ``S1_conf`` (RBD-FAST,
     SALib ``rbd_fast.analyze``, 10 harmonics, bootstrap 95 % half-width), ``pawn``
-    (PAWN median KS statistic over 10 conditioning slices, SALib ``pawn.analyze``).
+    (PAWN median KS statistic over up to 10 conditioning slices, at least 10 points each,
+    SALib ``pawn.analyze``).
     Non-finite ``y`` are left out (a lost trial's infinite ratio has no variance).
     """
     from SALib.analyze import pawn, rbd_fast
@@ -195,7 +196,9 @@ def sensitivity(x: np.ndarray, y: np.ndarray, names: Sequence[str], seed: int = 
         return pd.DataFrame({"S1": nan, "S1_conf": nan, "pawn": nan}, index=names)
     m = max(1, min(10, len(yd) // 8))
     fast = rbd_fast.analyze(problem, xd, yd, M=m, num_resamples=100, seed=seed)
-    slices = max(2, min(10, len(yd) // 10))
+    # SALib's slice edges are np.arange(0, 1 + 1/S, 1/S): S must not overshoot 1 in floats
+    fits = [k for k in (10, 8, 5, 4, 2) if np.arange(0, 1 + 1 / k, 1 / k).max() <= 1.0]
+    slices = next((k for k in fits if k <= len(yd) // 10), 2)
     pw = pawn.analyze(problem, xd, yd, S=slices, seed=seed)
     return pd.DataFrame(
         {

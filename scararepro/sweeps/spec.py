@@ -185,6 +185,15 @@ class ExclusionSpec(_Spec):
     factor: Annotated[float, Field(gt=1.0)] = LOST_FACTOR
 
 
+class RefineSpec(_Spec):
+    """The best-point search's local refinement (scararepro.sweeps.refine): Nelder-Mead
+    over the ``unknowns`` most influential continuous unknowns, ``evaluations`` at most
+    (each runs every variant once)."""
+
+    evaluations: Annotated[int, Field(ge=1, le=10_000)] = 20
+    unknowns: Annotated[int, Field(ge=1, le=64)] = 4
+
+
 class DesignSpec(_Spec):
     """A quasi-random design over declared unknowns (scararepro.sweeps.unknowns).
 
@@ -201,6 +210,8 @@ class DesignSpec(_Spec):
     unknowns: str = Field(default="packaged", min_length=1)
     only: list[str] | None = None
     exclude: list[str] = []
+    #: after the design, a local search for the point closest to the paper's ratios
+    refine: RefineSpec | None = None
 
     @model_validator(mode="after")
     def _sizes(self) -> DesignSpec:

@@ -19,3 +19,4 @@ sweep:
     n: 64
     seed: 22
     unknowns: packaged
+    refine: {evaluations: 20, unknowns: 4}   # Nelder-Mead from the closest point (docs/model.md 7)
