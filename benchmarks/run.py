@@ -131,6 +131,70 @@ def _pool_task(cfg) -> dict:
     return records.sim_record(cfg, res, used)
 
 
+# ---------------------------------------------------------------------------- sweep path
+SWEEP_SMALL, SWEEP_LARGE = 8, 24  # trials of the two sweeps whose difference is timed
+REPEATS_SWEEP = 3
+
+
+def _sweep_of(n: int, folder: Path):
+    """A sweep of ``n`` GRNN-SMC paper trials (b1 = 40 + i), nothing stored but the table."""
+    import yaml
+
+    from scararepro.sweeps.spec import load_sweep
+
+    spec = folder / f"bench-{n}.yaml"
+    doc = {
+        "base": str(CONFIG),
+        "sweep": {"name": f"bench-{n}", "variants": [TRIAL],
+                  "grid": {"controller.gains.b1": [40.0 + i for i in range(n)]}},
+    }  # fmt: skip
+    spec.write_text(yaml.safe_dump(doc), encoding="utf-8")
+    return load_sweep(spec)
+
+
+def sweep_path_benchmark(kernel_s) -> dict:
+    """The sweep machinery end to end against the compiled loop alone, as ratios.
+
+    ``run_sweep`` (task building, the worker's re-validation, the loop, metrics and record,
+    the table's rows and checkpoints) on ``SWEEP_SMALL`` and ``SWEEP_LARGE`` trials, fresh
+    each time; the difference divided by the extra trials is the marginal cost of a trial
+    (the fixed start-up of a pool or a sweep folder is left out: a study has thousands of
+    trials). ``in-process`` runs the tasks in this process (``LocalExecutor(1)``): the
+    per-trial overhead outside the loop. ``processes`` runs a pool of one process per core:
+    its wall time per trial times the workers, which adds the transfer and the parent's work
+    competing for the cores. Kernel and sweeps alternate, repeat by repeat.
+    """
+    from scararepro.sweeps.executors import LocalExecutor
+    from scararepro.sweeps.run import run_sweep
+
+    workers = os.cpu_count() or 1
+    out: dict = {"trials": [SWEEP_SMALL, SWEEP_LARGE], "workers": workers}
+    per: dict[str, list[float]] = {"in_process": [], "processes": [], "kernel": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        sweeps = {n: _sweep_of(n, folder) for n in (SWEEP_SMALL, SWEEP_LARGE)}
+        for rep in range(REPEATS_SWEEP):
+            for label, make, scale in (
+                ("in_process", lambda: LocalExecutor(1), 1),
+                ("processes", lambda: LocalExecutor(workers), workers),
+            ):
+                wall = {}
+                for n, sw in sweeps.items():
+                    t0 = time.perf_counter()
+                    run_sweep(sw, folder / f"{label}-{rep}", executor=make(), resume=False,
+                              engine="numba")  # fmt: skip
+                    wall[n] = time.perf_counter() - t0
+                extra = (wall[SWEEP_LARGE] - wall[SWEEP_SMALL]) / (SWEEP_LARGE - SWEEP_SMALL)
+                per[label].append(extra * scale)
+            per["kernel"].append(kernel_s())
+    k = statistics.median(per["kernel"])
+    for label in ("in_process", "processes"):
+        m = statistics.median(per[label])
+        out[label] = {"ms_per_trial": round(m * 1e3, 2), "ratio_to_kernel": round(m / k, 3)}
+    out["kernel_ms_per_trial"] = round(k * 1e3, 2)
+    return out
+
+
 # ---------------------------------------------------------------------------- compile
 COMPILE_SNIPPET = """
 import time, json
@@ -698,6 +762,16 @@ def main() -> int:
         checks["engine_simulate_end_to_end_over_C"] = round(ts_ / k_total / c_row, 3)
     checks["prepare_ms_cold_reference"] = round(t_prep_cold * 1e3, 3)
     checks["prepare_ms_warm"] = round(t_prep * 1e3, 3)
+    print("sweep path (run_sweep end to end against the kernel alone) ...", flush=True)
+    sweep_path = sweep_path_benchmark(lambda: median_time(kernel, 3))
+    inp, prc = sweep_path["in_process"], sweep_path["processes"]
+    print(
+        f"  per trial: kernel {sweep_path['kernel_ms_per_trial']} ms; sweep in-process "
+        f"{inp['ms_per_trial']} ms (x{inp['ratio_to_kernel']}), {sweep_path['workers']} "
+        f"processes {prc['ms_per_trial']} ms per worker (x{prc['ratio_to_kernel']})"
+    )
+    checks["sweep_in_process_over_kernel"] = sweep_path["in_process"]["ratio_to_kernel"]
+    checks["sweep_processes_over_kernel"] = sweep_path["processes"]["ratio_to_kernel"]
     plant = plant_benchmark()
     robot = robot_benchmark()
     doc = {
@@ -707,6 +781,7 @@ def main() -> int:
         "compile": comp,
         "checks": checks,
         "results": results,
+        "sweep_path": sweep_path,
         "plant": plant,
         "robot": robot,
     }

@@ -305,10 +305,10 @@ def test_diverged_and_error_trials_are_recorded_and_do_not_stop(tmp_path, monkey
     )
     real = loop.run
 
-    def flaky(cfg, engine="auto", progress=None):
+    def flaky(cfg, engine="auto", progress=None, **kw):
         if cfg.controller.gains.b1 == 21.0 and cfg.plant.dq_max == 100.0:
             raise FloatingPointError("boom")
-        return real(cfg, engine, progress)
+        return real(cfg, engine, progress, **kw)
 
     monkeypatch.setattr(loop, "run", flaky)
     s = run(load_sweep(f), tmp_path / "runs")

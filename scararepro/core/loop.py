@@ -19,7 +19,9 @@ from scararepro.core.scenario import SimResult
 ENGINES = ("auto", "reference", "numba")
 
 
-def run(cfg: TrialConfig, engine: str = "auto", progress=None) -> tuple[SimResult, str]:
+def run(
+    cfg: TrialConfig, engine: str = "auto", progress=None, delta: bool = True
+) -> tuple[SimResult, str]:
     """Simulate ``cfg`` with ``engine``.
 
     Parameters
@@ -29,6 +31,9 @@ def run(cfg: TrialConfig, engine: str = "auto", progress=None) -> tuple[SimResul
         ``reference`` (:func:`scararepro.core.sim.simulate`) or ``numba`` (the compiled loop, or
         :class:`scararepro.core.engine.EngineUnsupported` with a one-line reason).
     progress : passed to the loop.
+    delta : also compute the true mismatch ``delta`` of eq. (15) along the run (a series
+        column; no metric reads it). A sweep that keeps no series passes False: it costs
+        about half a 50 s trial's compiled loop.
 
     Returns
     -------
@@ -43,7 +48,8 @@ def run(cfg: TrialConfig, engine: str = "auto", progress=None) -> tuple[SimResul
 
         reason = eng.unsupported_reason(cfg)
         if reason is None:
-            return _with_delta(cfg, eng.simulate(cfg, progress=progress)), "numba"
+            res = eng.simulate(cfg, progress=progress)
+            return (_with_delta(cfg, res) if delta else res), "numba"
         if engine == "numba":
             raise eng.EngineUnsupported(reason)
     from scararepro.core.sim import simulate
@@ -51,7 +57,7 @@ def run(cfg: TrialConfig, engine: str = "auto", progress=None) -> tuple[SimResul
     res = simulate(cfg, progress=progress)
     if reason is not None:
         res.extra["engine_fallback"] = reason
-    return _with_delta(cfg, res), "reference"
+    return (_with_delta(cfg, res) if delta else res), "reference"
 
 
 def _with_delta(cfg: TrialConfig, res: SimResult) -> SimResult:

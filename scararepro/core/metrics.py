@@ -30,6 +30,22 @@ def _trapz(y: np.ndarray, t: np.ndarray) -> float:
     return float(np.trapezoid(y, t)) if len(t) > 1 else 0.0
 
 
+def _row_sum(x: np.ndarray) -> np.ndarray:
+    """``x.sum(axis=1)`` of an (N, n) array, column by column: the same left-to-right sum
+    (numpy adds fewer than 8 elements of a row in order), several times faster for n = 2.
+
+    >>> x = np.random.default_rng(0).normal(size=(1000, 7))
+    >>> bool(np.array_equal(_row_sum(x), x.sum(axis=1)))
+    True
+    """
+    if x.shape[1] == 0 or x.shape[1] >= 8:
+        return x.sum(axis=1)
+    out = x[:, 0].copy()
+    for j in range(1, x.shape[1]):
+        out += x[:, j]
+    return out
+
+
 def iae(t: np.ndarray, e: np.ndarray) -> float:
     """``int_0^T (|e_1| + |e_2|) dt`` (eq. 48)."""
     return _trapz(np.abs(e).sum(axis=1), t)
@@ -60,11 +76,20 @@ def moving_average(x: np.ndarray, window: int) -> np.ndarray:
         return x.copy()
     c = np.cumsum(np.vstack([np.zeros((1, x.shape[1])), x]), axis=0)
     n = len(x)
-    k = np.arange(n)
-    half = np.minimum(np.minimum(window // 2, k), n - 1 - k)
-    lo = k - half
-    hi = k + half + 1
-    return (c[hi] - c[lo]) / (hi - lo)[:, None]
+    h = window // 2
+    if n <= 2 * h:  # every sample near an end
+        k = np.arange(n)
+        half = np.minimum(np.minimum(h, k), n - 1 - k)
+        lo, hi = k - half, k + half + 1
+        return (c[hi] - c[lo]) / (hi - lo)[:, None]
+    out = np.empty((n, x.shape[1]))
+    # interior, full window: slices (the same operations as the ends' gathers, bit for bit)
+    out[h : n - h] = (c[2 * h + 1 : n + 1] - c[: n - 2 * h]) / float(2 * h + 1)
+    k = np.concatenate([np.arange(h), np.arange(n - h, n)])
+    half = np.minimum(k, n - 1 - k)
+    lo, hi = k - half, k + half + 1
+    out[k] = (c[hi] - c[lo]) / (hi - lo)[:, None]
+    return out
 
 
 def compute(
@@ -95,16 +120,22 @@ def compute(
     so that isolated switching events such as a payload step do not dominate).
     """
     scale = 180.0 / np.pi if units == "deg" else 1.0
-    e = e_rad * scale
+    # contiguous copies first: a loop's e and u are column views of its series (a stride of
+    # 14 floats), on which every reduction below was 3-8 times slower (issue 22's speed)
+    t = np.ascontiguousarray(t, dtype=float)
+    e = np.ascontiguousarray(e_rad, dtype=float) * scale
+    u = np.ascontiguousarray(u, dtype=float)
+    abs_e = np.abs(e)
+    abs_sum = _row_sum(abs_e)  # = abs_e.sum(axis=1), as iae() and itae() integrate
     dur = float(t[-1] - t[0]) if len(t) > 1 else 0.0
-    en = error_norm(e)
+    en = np.sqrt(_row_sum(e * e))  # = error_norm(e)
     out: dict[str, float] = {
-        "IAE": iae(t, e),
-        "ITAE": itae(t, e),
+        "IAE": _trapz(abs_sum, t),
+        "ITAE": _trapz(t * abs_sum, t),
         "duration": dur,
         "e_norm_max": float(en.max()),
         "e_norm_mean": _trapz(en, t) / dur if dur > 0 else float(en[0]),
-        "u_sq_integral": _trapz((u * u).sum(axis=1), t),
+        "u_sq_integral": _trapz(_row_sum(u * u), t),
     }
     out["ITAE_over_IAE"] = out["ITAE"] / out["IAE"] if out["IAE"] > 0 else float("nan")
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
@@ -115,9 +146,9 @@ def compute(
         keep = np.ones_like(t, dtype=bool)
     for j in range(e.shape[1]):  # per joint: 2 on the SR-800, n on a described arm
         i = j + 1
-        out[f"IAE_{i}"] = _trapz(np.abs(e[:, j]), t)
+        out[f"IAE_{i}"] = _trapz(abs_e[:, j], t)
         out[f"rms_e{i}"] = float(np.sqrt(_trapz(e[:, j] ** 2, t) / dur)) if dur > 0 else 0.0
-        out[f"max_abs_e{i}"] = float(np.abs(e[:, j]).max())
+        out[f"max_abs_e{i}"] = float(abs_e[:, j].max())
         out[f"u{i}_max_abs"] = float(np.abs(u[:, j]).max())
         # chattering: total variation of u per second, and the high-frequency part's
         # peak as a percentage of max |u| (the paper's "about 10%" claim)

@@ -93,11 +93,15 @@ def payload_step(
     """
     if len(t) == 0:
         return None
-    en = metrics_mod.error_norm(np.asarray(e_rad, float))
+    en = metrics_mod.error_norm(np.ascontiguousarray(e_rad, float))
     k = np.floor((np.asarray(t, float) - change_time) / bin_s + 1e-9).astype(int)
     k0 = int(k.min())
     env = np.full(int(k.max()) - k0 + 1, -np.inf)
-    np.maximum.at(env, k - k0, en)
+    if np.all(k[1:] >= k[:-1]):  # times in order (every loop's): one max per run of a bin
+        starts = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+        env[k[starts] - k0] = np.maximum.reduceat(en, starts)
+    else:
+        np.maximum.at(env, k - k0, en)
     return {
         "time": float(change_time),
         "bin_s": float(bin_s),

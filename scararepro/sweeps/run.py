@@ -68,7 +68,8 @@ def _run_one(cfg_json: dict, store_series: bool, engine: str = "auto") -> TrialR
     cfg = TrialConfig.model_validate(cfg_json)
     t0 = time.perf_counter()
     try:
-        res, used = loop.run(cfg, engine=engine)
+        # the true mismatch delta is a series column only: not computed without the series
+        res, used = loop.run(cfg, engine=engine, delta=store_series)
         m = records.sim_record(cfg, res, used)
         series = res.to_pandas() if store_series else None
     except Exception as exc:  # recorded as an error trial; the sweep goes on
