@@ -33,6 +33,10 @@ from scararepro.sweeps.spec import Sweep, SweepTrial
 SWEEP_TABLE = "sweep.parquet"
 #: Least time between two checkpoints of the table [s] (a 1000-trial manifest is ~3 MB).
 CHECKPOINT_MIN_S = 5.0
+#: Largest share of a sweep's wall time spent writing checkpoints: the next one waits at
+#: least ``last checkpoint's duration / CHECKPOINT_SHARE`` (a 6144-trial manifest is 17 MB
+#: and took about 2 s to write, every 5 s, on the loaded 2-core machine).
+CHECKPOINT_SHARE = 0.05
 #: Statuses of a stored trial that a rerun does not repeat.
 DONE_STATUSES = ("ok", "diverged")
 
@@ -322,10 +326,10 @@ def _run_sweep_locked(
     # the runner's manifest (resolved configs, versions, git commit) is built once; each
     # checkpoint only updates the trial list, counts and wall time
     base_man = manifest(sw.experiment(), [], 0.0, False)
-    last_save = [time.perf_counter()]
+    last_save = [time.perf_counter(), 0.0]  # when the last checkpoint ended, and its cost
 
     def checkpoint(complete: bool) -> None:
-        last_save[0] = time.perf_counter()
+        started = time.perf_counter()
         write_parquet(table_path, build_table(sw, rows))
         # the manifest lists the trials stored in the runner's layout (store_series), so
         # a reader of experiments sees only folders that exist; the table has them all
@@ -362,6 +366,8 @@ def _run_sweep_locked(
             },
         )
         write_json(sdir / MANIFEST, man)
+        last_save[0] = time.perf_counter()
+        last_save[1] = last_save[0] - started
 
     ex = executor if executor is not None else LocalExecutor()
     by_hash = {st.config_hash: st for st in todo}
@@ -393,10 +399,8 @@ def _run_sweep_locked(
                     since += 1
                     if on_result:
                         on_result(st, rows[st.index], False)
-                if (
-                    since >= sw.spec.save_every
-                    and time.perf_counter() - last_save[0] >= CHECKPOINT_MIN_S
-                ):
+                wait = max(CHECKPOINT_MIN_S, last_save[1] / CHECKPOINT_SHARE)
+                if since >= sw.spec.save_every and time.perf_counter() - last_save[0] >= wait:
                     checkpoint(False)
                     since = 0
         complete = len(rows) == len(sw.trials)
