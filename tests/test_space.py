@@ -125,6 +125,7 @@ def test_claims_hold_as_printed_and_fail_where_the_order_is_wrong():
         "table1-order": {"margin": 0.05},
         "table2-similar": {"margin_similar": 0.05, "margin": 0.05},
         "chattering": {"low": 5.0, "high": 20.0, "calibrated_joint": 1},
+        "alternative-saturation": {"margin": 0.10},
     }
     as_printed = {**PRINTED, **TABLE2}
     wrong = {**PRINTED, "grnn_smc": 480.0, **TABLE2, "sat": 400.0}
@@ -133,9 +134,14 @@ def test_claims_hold_as_printed_and_fail_where_the_order_is_wrong():
         + _point(1, wrong, chatter_pct_u2=30.0, chatter_pct_u1=10.0)
     )
     claims = {c.claim: c for c in sp.space_claims(th)}
-    assert set(claims) == {"table1-order", "table2-similar", "chattering"}
-    for cid in claims:
+    assert set(claims) == {"table1-order", "table2-similar", "chattering", "alternative-saturation"}
+    for cid in ("table1-order", "table2-similar", "chattering"):
         assert list(claims[cid].holds(p)) == [1.0, 0.0], cid
+    # sin(atan) within 10 % of both holds (the printed table); 400 for sat is 11 % off: fails
+    assert list(claims["alternative-saturation"].holds(p)) == [1.0, 0.0]
+    # where the other saturation lost tracking and sin(atan) kept the arm, it holds
+    lost_sat = _paired(_point(0, as_printed, ok=("sat",)) + _point(1, as_printed, ok=("sin_atan",)))
+    assert list(claims["alternative-saturation"].holds(lost_sat)) == [1.0, 0.0]
     # Table 1 within the margin (GRNN 3 % below MLP) does not hold: lower_by needs > 5 %
     near = {**PRINTED, "grnn_smc": 0.97 * PRINTED["mlp_smc"]}
     assert list(claims["table1-order"].holds(_paired(_point(0, near)))) == [0.0]

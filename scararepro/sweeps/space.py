@@ -336,6 +336,28 @@ def space_claims(th: Mapping[str, Mapping[str, float]]) -> list[SpaceClaim]:
             f"|IAE(sin_atan) / IAE(tanh) - 1| < {ms:g}, and IAE(tanh), IAE(sin_atan) both "
             f"below IAE(sat) by more than {m:g}", t2,
         ))  # fmt: skip
+    if "alternative-saturation" in th:
+        m = float(th["alternative-saturation"]["margin"])
+        qs = (
+            Quantity("IAE:sin_atan/tanh", SIN_ATAN, TANH),
+            Quantity("IAE:sin_atan/sat", SIN_ATAN, SAT),
+        )
+
+        def alt(p: pd.DataFrame, qs=qs, m=m) -> pd.Series:
+            ok = pd.Series(True, index=p.index)
+            rs = []
+            for q in qs:
+                r = ratio(p, q)
+                rs.append(r)
+                other_lost = ~p[f"{q.den}:kept"]  # sin(atan) kept the arm where it did not
+                ok &= (r <= 1 + m) & ((r >= 1 - m) | other_lost)
+            return decided(ok, *rs)
+
+        out.append(SpaceClaim(
+            "alternative-saturation", qs,
+            f"IAE(sin_atan) within {m:g} of IAE(tanh) and of IAE(sat) (or the other lost "
+            "tracking and sin(atan) did not)", alt,
+        ))  # fmt: skip
     if "chattering" in th:
         lo, hi = float(th["chattering"]["low"]), float(th["chattering"]["high"])
         joint = 2 if int(th["chattering"].get("calibrated_joint", 1)) == 1 else 1
