@@ -338,12 +338,12 @@ def space_claims(th: Mapping[str, Mapping[str, float]]) -> list[SpaceClaim]:
         ))  # fmt: skip
     if "alternative-saturation" in th:
         m = float(th["alternative-saturation"]["margin"])
-        qs = (
+        qs_alt = (
             Quantity("IAE:sin_atan/tanh", SIN_ATAN, TANH),
             Quantity("IAE:sin_atan/sat", SIN_ATAN, SAT),
         )
 
-        def alt(p: pd.DataFrame, qs=qs, m=m) -> pd.Series:
+        def alt(p: pd.DataFrame, qs=qs_alt, m=m) -> pd.Series:
             ok = pd.Series(True, index=p.index)
             rs = []
             for q in qs:
@@ -354,7 +354,7 @@ def space_claims(th: Mapping[str, Mapping[str, float]]) -> list[SpaceClaim]:
             return decided(ok, *rs)
 
         out.append(SpaceClaim(
-            "alternative-saturation", qs,
+            "alternative-saturation", qs_alt,
             f"IAE(sin_atan) within {m:g} of IAE(tanh) and of IAE(sat) (or the other lost "
             "tracking and sin(atan) did not)", alt,
         ))  # fmt: skip
