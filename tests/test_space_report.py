@@ -89,6 +89,9 @@ def test_the_report_shows_the_section_and_the_summary_column(tmp_path):
     assert "holds on 50 % of the declared space [37 %, 63 %]" in row.group(0)
     row2 = re.search(r'<tr><td><a href="#claim-table2-similar">.*?</tr>', summary, re.S)
     assert row2 is not None and "holds on 0 % of the declared space" in row2.group(0)
+    # each decisive ratio over the space: GRNN/MLP is below 1 exactly where b1 < 50
+    grnn_mlp = re.search(r"<tr><td>IAE\(grnn_smc\) / IAE\(mlp_smc\)</td>.*?</tr>", html)
+    assert grnn_mlp is not None and "50 % [37 %, 63 %]" in grnn_mlp.group(0)
     # a claim without a decisive quantity at a point says so
     assert "not mapped" in summary
     sec = html[html.index('id="unknowns"') :]

@@ -45,6 +45,9 @@ class ClaimSpace:
     values: pd.Series
     holds: pd.Series
     paper: float | None
+    #: every quantity of the claim, per design point, and the paper's value of each
+    ratios: dict[sp.Quantity, pd.Series] = field(default_factory=dict)
+    paper_values: dict[str, float | None] = field(default_factory=dict)
 
 
 @dataclass
@@ -138,13 +141,15 @@ def analyse(
             continue
         q = c.quantities[0]
         v = sp.ratio(p, q)
-        y = np.log(v.to_numpy(dtype=float)) if q.den is not None else v.to_numpy(dtype=float)
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore", divide="ignore"):
+            y = np.log(v.to_numpy(dtype=float)) if q.den is not None else v.to_numpy(float)
             sens = sp.sensitivity(x, y, names, seed=seed)
         h = c.holds(p)
         out.append(ClaimSpace(
             c.claim, c.rule, q, sp.share(h), sens, sp.most_influential(sens, 2),
             sp.fail_region(vals, h), v, h, paper_value(q, ref),
+            {qq: sp.ratio(p, qq) for qq in c.quantities},
+            {qq.name: paper_value(qq, ref) for qq in c.quantities},
         ))  # fmt: skip
     t1 = {k: float(r["IAE"]) for k, r in ref["table1"].items()}
     t2 = {k: float(r["IAE"]) for k, r in ref["table2"].items()}
@@ -276,6 +281,7 @@ def render(res: SpaceResult | None, fig_dir: Path) -> str:
             f"<td>{_e(', '.join(c.top))}</td><td>{_e(_region_text(c.region))}</td></tr>"
         )
     out.append("</tbody></table></div>")
+    out.append(_quantities_html(res))
     if res.claims:
         dummy = {c.claim: c.sensitivity.loc[sp.DUMMY] for c in res.claims}
         out.append(
@@ -320,6 +326,36 @@ def render(res: SpaceResult | None, fig_dir: Path) -> str:
             )
     out.append(_best_html(res))
     return "\n".join(out)
+
+
+def _quantities_html(res: SpaceResult) -> str:
+    """Each decisive ratio over the space: its median, the share of points below 1 (with the
+    Clopper-Pearson interval) and the paper's own value."""
+    rows, seen = [], set()
+    for c in res.claims:
+        for q, v in c.ratios.items():
+            if q.name in seen or q.den is None:
+                continue
+            seen.add(q.name)
+            below = sp.share(sp.decided(v < 1.0, v))
+            fin = v[np.isfinite(v)]
+            med = float(fin.median()) if len(fin) else math.nan
+            rows.append(
+                f'<tr><td>{_e(q.label)}</td><td class="num">{_f(med, 4)}</td>'
+                f'<td class="num">{100 * below.value:.0f} % [{100 * below.low:.0f} %, '
+                f'{100 * below.high:.0f} %]</td><td class="num">{_f(c.paper_values.get(q.name), 4)}'
+                "</td></tr>"
+            )
+    if not rows:
+        return ""
+    return (
+        "<p>The decisive ratios themselves, over the design points (a lost trial the largest "
+        "error; both lost: left out):</p>"
+        '<div class="wide"><table class="sweep"><thead><tr><th>ratio</th><th>median</th>'
+        "<th>below 1 on (95 % Clopper-Pearson)</th><th>paper</th></tr></thead><tbody>"
+        + "".join(rows)
+        + "</tbody></table></div>"
+    )
 
 
 def _best_html(res: SpaceResult) -> str:
