@@ -162,14 +162,24 @@ def sweep_path_benchmark(kernel_s) -> dict:
     trials). ``in-process`` runs the tasks in this process (``LocalExecutor(1)``): the
     per-trial overhead outside the loop. ``processes`` runs a pool of one process per core:
     its wall time per trial times the workers, which adds the transfer and the parent's work
-    competing for the cores. Kernel and sweeps alternate, repeat by repeat.
+    competing for the cores; on a machine shared with other jobs a worker gets less than a
+    core, so ``processes_cpu`` also gives the pool's CPU seconds per trial (parent plus
+    workers, ``getrusage``) against the kernel's (``process_time``), which load does not
+    inflate. Kernel and sweeps alternate, repeat by repeat.
     """
+    import resource
+
+    def cpu() -> float:
+        c = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return time.process_time() + c.ru_utime + c.ru_stime
+
     from scararepro.sweeps.executors import LocalExecutor
     from scararepro.sweeps.run import run_sweep
 
     workers = os.cpu_count() or 1
     out: dict = {"trials": [SWEEP_SMALL, SWEEP_LARGE], "workers": workers}
-    per: dict[str, list[float]] = {"in_process": [], "processes": [], "kernel": []}
+    per: dict[str, list[float]] = {"in_process": [], "processes": [], "kernel": [],
+                                   "processes_cpu": [], "kernel_cpu": []}  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         sweeps = {n: _sweep_of(n, folder) for n in (SWEEP_SMALL, SWEEP_LARGE)}
@@ -178,20 +188,33 @@ def sweep_path_benchmark(kernel_s) -> dict:
                 ("in_process", lambda: LocalExecutor(1), 1),
                 ("processes", lambda: LocalExecutor(workers), workers),
             ):
-                wall = {}
+                wall, used = {}, {}
                 for n, sw in sweeps.items():
-                    t0 = time.perf_counter()
+                    t0, c0 = time.perf_counter(), cpu()
                     run_sweep(sw, folder / f"{label}-{rep}", executor=make(), resume=False,
                               engine="numba")  # fmt: skip
-                    wall[n] = time.perf_counter() - t0
+                    wall[n], used[n] = time.perf_counter() - t0, cpu() - c0
                 extra = (wall[SWEEP_LARGE] - wall[SWEEP_SMALL]) / (SWEEP_LARGE - SWEEP_SMALL)
                 per[label].append(extra * scale)
+                if label == "processes":
+                    per["processes_cpu"].append(
+                        (used[SWEEP_LARGE] - used[SWEEP_SMALL]) / (SWEEP_LARGE - SWEEP_SMALL)
+                    )
             per["kernel"].append(kernel_s())
+            c0 = time.process_time()
+            kernel_s()
+            per["kernel_cpu"].append((time.process_time() - c0) / 3)  # kernel_s: 3 repeats
     k = statistics.median(per["kernel"])
     for label in ("in_process", "processes"):
         m = statistics.median(per[label])
         out[label] = {"ms_per_trial": round(m * 1e3, 2), "ratio_to_kernel": round(m / k, 3)}
     out["kernel_ms_per_trial"] = round(k * 1e3, 2)
+    kc, pc = statistics.median(per["kernel_cpu"]), statistics.median(per["processes_cpu"])
+    out["processes_cpu"] = {
+        "ms_per_trial": round(pc * 1e3, 2),
+        "ratio_to_kernel": round(pc / kc, 3),
+        "kernel_cpu_ms": round(kc * 1e3, 2),
+    }
     return out
 
 
@@ -772,6 +795,12 @@ def main() -> int:
     )
     checks["sweep_in_process_over_kernel"] = sweep_path["in_process"]["ratio_to_kernel"]
     checks["sweep_processes_over_kernel"] = sweep_path["processes"]["ratio_to_kernel"]
+    checks["sweep_processes_cpu_over_kernel_cpu"] = sweep_path["processes_cpu"]["ratio_to_kernel"]
+    print(
+        f"  CPU per trial: kernel {sweep_path['processes_cpu']['kernel_cpu_ms']} ms, pool "
+        f"{sweep_path['processes_cpu']['ms_per_trial']} ms "
+        f"(x{sweep_path['processes_cpu']['ratio_to_kernel']})"
+    )
     plant = plant_benchmark()
     robot = robot_benchmark()
     doc = {
