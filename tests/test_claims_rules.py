@@ -16,6 +16,7 @@ import pytest
 
 from scararepro.report import claims, registry
 from scararepro.report.inputs import ClaimInputs, Run, Study
+from scararepro.sweeps.spec import SweepSpec
 
 R, P, N, INC, NA = (
     claims.REPRODUCED,
@@ -54,6 +55,26 @@ def series(t, e1=None, e2=None, u1=None, u2=None, **cols) -> pd.DataFrame:
     return pd.DataFrame(d)
 
 
+#: A replicate design as the studies state it (what a real repetition varies).
+DESIGN = {
+    "seed": 1,
+    "draws": {
+        "trajectory.initial_error": {"dist": "uniform", "low": -0.05, "high": 0.05, "size": 2}
+    },
+}
+
+
+def spec(grid=None, reference=None, design=True, reps=4, **kw) -> SweepSpec:
+    """A study's spec: its grid, tracking-lost reference point and (replicate) design."""
+    d = {"grid": grid or {}, "replicates": reps, **kw}
+    if reference:
+        d["exclusion"] = {"reference": reference}
+    if design:
+        d["replicate_design"] = DESIGN
+        d.setdefault("unit", "replicate")
+    return SweepSpec.model_validate(d)
+
+
 def ok_run(name, series=None, config=None, **metrics) -> Run:
     return Run(name, {"status": "ok", **metrics}, config or {}, series)
 
@@ -70,7 +91,7 @@ def test_every_claim_has_a_rule_and_fourteen_are_registered():
 
 
 # ----------------------------------------------------------------------------- Table 1
-def controllers_study(values: dict[str, list[float]]) -> Study:
+def controllers_study(values: dict[str, list[float]], design: bool = True) -> Study:
     rows = []
     for var, xs in values.items():
         for seed, x in enumerate(xs):
@@ -96,8 +117,13 @@ def controllers_study(values: dict[str, list[float]]) -> Study:
             "controller.gains.b4": 0.5,
         }
     )  # other grid point
+    grid = {"controller.gains.b3": [10.0, 50.0], "controller.gains.b4": [0.5]}
+    ref = {"controller.gains.b3": 50.0, "controller.gains.b4": 0.5}
     return Study(
-        "study-controllers", pd.DataFrame(rows), ("controller.gains.b3", "controller.gains.b4")
+        "study-controllers",
+        pd.DataFrame(rows),
+        ("controller.gains.b3", "controller.gains.b4"),
+        spec=spec(grid, ref, design),
     )
 
 
@@ -127,6 +153,44 @@ def test_table1_rules_each_verdict(cid):
         v = verdict(cid, ClaimInputs(studies={"study-controllers": controllers_study(data)}))
         assert v.verdict == want, (data, [c.text for c in v.checks])
         assert all("replicate" in c.text for c in v.checks)  # the unit is named
+
+
+def test_table1_noise_only_replicates_cannot_decide():
+    """Without a replicate design the condition is the unit: the one grid point, n = 1."""
+    good = {"grnn_smc": [1.0, 1.1], "mlp_smc": [2.0, 2.1], "nonadaptive_smc": [3.0, 3.1]}
+    st = controllers_study(good, design=False)
+    v = verdict("table1-order", ClaimInputs(studies={"study-controllers": st}))
+    assert v.verdict == INC, [c.text for c in v.checks]
+    assert all("n = 1 (condition" in c.text for c in v.checks)
+
+
+def test_table1_uses_the_studys_lost_rule_with_the_reference_multiple():
+    """A finite, not diverged trial above 10 x the reference point's mean IAE lost tracking
+    (the rule of the studies' own tables); its pair leaves the test and is counted, and the
+    counts per variant stand beside the verdict. Here the one lost trial would otherwise
+    have turned "lower" into an interval across the margin."""
+    wobble = [0.0, 0.1, -0.1, 0.05, -0.05, 0.0] * 2  # 12 replicates
+    good = {
+        "grnn_smc": [1.0 + w for w in wobble],
+        "mlp_smc": [2.0 + w for w in wobble],
+        "nonadaptive_smc": [3.0 - w for w in wobble],
+    }
+    # the reference point is the paper gains themselves, so its mean holds the trial: with
+    # 12 replicates, 200 > 10 x (11 + 200) / 12 = 176
+    good["grnn_smc"][11] = 200.0
+    st = controllers_study(good)
+    v = verdict("table1-order", ClaimInputs(studies={"study-controllers": st}))
+    assert v.verdict == R, [c.text for c in v.checks]
+    first = v.checks[0].text
+    assert "n = 11" in first and "1 excluded" in first and "tracking lost" in first
+    nums = dict(v.numbers)
+    line = nums["study-controllers: trials that lost tracking, per variant"]
+    assert line.startswith("grnn_smc 1/12, mlp_smc 0/12, nonadaptive_smc 0/12")
+    assert "10 times the mean IAE" in line
+    # the old rule (divergence and non-finite IAE only) kept the trial: the check is undecided
+    old = Study(st.name, st.table, st.swept, spec=spec(design=True, reps=12))
+    v_old = verdict("table1-order", ClaimInputs(studies={"study-controllers": old}))
+    assert v_old.checks[0].passed is None, v_old.checks[0].text
 
 
 def test_table1_falls_back_to_experiment_1_and_a_diverged_trial_is_the_largest_error():
@@ -195,6 +259,42 @@ def test_table2_similar_each_verdict():
     assert v.verdict == P and [c.passed for c in v.checks] == [True, False, False]
 
 
+def knees_study(level: dict[str, float], lost: dict[str, int] | None = None, wobble=0.01) -> Study:
+    """study-saturation-knees: 3 knees x 3 saturations x 10 replicates (a design drawn)."""
+    rows = []
+    for knee in ("knee 0.45", "knee 0.18", "knee 0.09"):
+        for s in ("sat", "tanh", "sin_atan"):
+            for r in range(10):
+                bad = r < (lost or {}).get(s, 0) and knee == "knee 0.09"
+                x = level[s] * (1 + wobble * math.sin(3 * r + len(s)))
+                rows.append({"variant": "sin_atan", "saturation": s, "notes": knee, "seed": r,
+                             "status": "diverged" if bad else "ok", "IAE": x})  # fmt: skip
+    sp = spec(zip={"notes": ["knee 0.45", "knee 0.18", "knee 0.09"]},
+              reference={"notes": "knee 0.18"}, reps=10)  # fmt: skip
+    return Study("study-saturation-knees", pd.DataFrame(rows), ("notes",), spec=sp)
+
+
+def test_table2_at_matched_knees_each_verdict():
+    """Check (d) alone: sat worst at matched knees (reproduced), sat best (not reproduced),
+    an interval across the margin (inconclusive); a saturation that loses tracking
+    significantly more often than sat fails even where its kept IAE is lower."""
+
+    def one(st):
+        v = verdict("table2-similar", ClaimInputs(studies={"study-saturation-knees": st}))
+        assert len(v.checks) == 1 and v.checks[0].text.startswith("(d) at matched knees")
+        return v
+
+    assert one(knees_study({"sat": 2.0, "tanh": 1.4, "sin_atan": 1.0})).verdict == R
+    assert one(knees_study({"sat": 1.0, "tanh": 1.4, "sin_atan": 2.0})).verdict == N
+    noisy = knees_study({"sat": 1.0, "tanh": 0.97, "sin_atan": 0.97}, wobble=0.3)
+    assert one(noisy).verdict == INC
+    v = one(knees_study({"sat": 2.0, "tanh": 1.4, "sin_atan": 1.0}, lost={"sin_atan": 8}))
+    assert v.verdict == N and "lost tracking in 8/30 trials, sat in 0/30" in v.checks[0].text
+    assert "8 excluded" in v.checks[0].text  # the pairs left out are counted
+    v = one(knees_study({"sat": 2.0, "tanh": 1.4, "sin_atan": 1.0}, lost={"sin_atan": 1}))
+    assert v.verdict == R  # 1/30 against 0/30 is no difference (Fisher p = 1)
+
+
 # ----------------------------------------------------------------------------- chattering
 def test_chattering_joint_two_decides_and_joint_one_is_undecided():
     def exp(u1, u2):
@@ -214,18 +314,69 @@ def test_chattering_joint_two_decides_and_joint_one_is_undecided():
     assert verdict("chattering", two).verdict == P
 
 
+def xi_inputs(chatter: tuple[float, float], xi="[1.0, 4.0]", scalar_u2=None, status="ok"):
+    """Experiment 1's GRNN-SMC whose residual delta - delta_hat peaks at 1 and 4 after the
+    first period (the eq. (31) rule's xi = [1, 4]), and study-xi-rule's one run."""
+    t = np.linspace(0.0, 20.0, 201)
+    d1 = np.where(t >= 10.0, np.sin(t), 9.0)  # the 9 before 10 s is the learning transient
+    d2 = 4.0 * np.cos(t) * (t >= 10.0)
+    ser = series(t, delta1=d1, delta2=d2, delta_hat1=0 * t, delta_hat2=0 * t)
+    m = {"controller": "grnn"}
+    if scalar_u2 is not None:
+        m.update(chatter_pct_u1=10.0, chatter_pct_u2=scalar_u2)
+    tab = pd.DataFrame([{"trial": "grnn_smc", "variant": "grnn_smc", "status": status,
+                         "IAE": 1.0, "controller.gains.xi": xi, "chatter_pct_u1": chatter[0],
+                         "chatter_pct_u2": chatter[1]}])  # fmt: skip
+    st = Study("study-xi-rule", tab, ("controller.gains.xi",), spec=spec(design=False, reps=1))
+    return ClaimInputs(exp1={"grnn_smc": ok_run("grnn_smc", ser, **m)},
+                       studies={"study-xi-rule": st})  # fmt: skip
+
+
+def test_chattering_with_xi_by_eq31_each_verdict():
+    """Check (c): xi_i = max |delta_i - delta_hat_i| after the first period (here [1, 4]), then
+    both joints' chattering decides; a study run at another xi gives no verdict on it."""
+    assert math.isclose(th("chattering", "period"), 10.0)
+    assert verdict("chattering", xi_inputs((10.0, 12.0), scalar_u2=9.0)).verdict == R
+    assert verdict("chattering", xi_inputs((29.0, 42.0), scalar_u2=0.8)).verdict == N
+    assert verdict("chattering", xi_inputs((10.0, 42.0), scalar_u2=9.0)).verdict == P
+    v = verdict("chattering", xi_inputs((10.0, 12.0), xi="[1.0, 0.5]"))
+    assert v.verdict == INC and "not the rule's xi" in v.checks[0].text
+    assert "([0.99999,3.99987]" in v.checks[0].text  # the rule on the stored samples
+    lost = verdict("chattering", xi_inputs((10.0, 12.0), status="diverged"))
+    assert lost.verdict == N and "lost tracking" in lost.checks[0].text
+
+
 # ----------------------------------------------------------------------------- convergence
-def exact_runs(rises: dict[float, float]) -> Study:
-    """Exact-model runs whose V = L - 2/b2 falls, with one bump of the given relative size."""
+def exact_runs(rises: dict[float, float], free: dict[float, float] | None = None) -> Study:
+    """Exact-model runs whose V = L - 2/b2 falls, with one bump of the given relative size
+    (``free``: the same on the Coulomb-free exact model)."""
     runs = []
-    for ts, bump in rises.items():
+    items = [(ts, b, False) for ts, b in rises.items()]
+    items += [(ts, b, True) for ts, b in (free or {}).items()]
+    for ts, bump, no_coulomb in items:
         t = np.linspace(0.0, 10.0, 201)
         v = np.exp(-t)  # V(0) = 1, through e1: V = e1^2 / 2 with r = 0 (L - 2/b2 = e^2 / 2)
         v[100:] += bump * np.exp(-t[100:] + t[100])
         e1 = np.sqrt(2.0 * v)
         cfg = {"timing": {"Ts": ts}, "controller": {"gains": {"b2": 5.0, "b3": 1.0, "b4": 1.0}}}
-        runs.append(ok_run(f"Ts={ts}", series(t, e1=e1), cfg))
+        if no_coulomb:
+            cfg["plant"] = {"friction": {"coulomb_scale": 0.0}}
+            cfg["controller"]["nominal"] = {"coulomb": [0.0, 0.0]}
+        runs.append(ok_run(f"Ts={ts} free={no_coulomb}", series(t, e1=e1), cfg))
     return Study("study-exact-model", pd.DataFrame(), ("timing.Ts",), tuple(runs))
+
+
+def test_convergence_is_judged_on_the_coulomb_free_exact_model():
+    """With both exact models stored, (b) is decided on the Coulomb-free one; the sign()
+    model's rises are shown, not decided (they come from the discontinuity at reversals)."""
+    both = exact_runs({0.004: 0.5, 0.001: 0.5}, free={0.004: 0.0, 0.001: 0.0})
+    v = verdict("asymptotic-convergence", ClaimInputs(studies={"study-exact-model": both}))
+    (b,) = v.checks
+    assert b.passed is True and "Coulomb-free" in b.text
+    assert any("sign() Coulomb (shown, not decided)" in k for k, _ in v.numbers)
+    bad = exact_runs({0.004: 0.0, 0.001: 0.0}, free={0.004: 0.2, 0.001: 0.2})
+    v = verdict("asymptotic-convergence", ClaimInputs(studies={"study-exact-model": bad}))
+    assert v.checks[0].passed is False  # the Coulomb-free rise decides, not the sign() one
 
 
 def long_run(final: float) -> Study:
@@ -344,6 +495,39 @@ def test_robustness_without_any_change_cannot_pass():
     assert v.verdict != R
 
 
+def range_study(extra: dict[str, float], lost_grnn: int = 0, wobble: float = 0.02) -> Study:
+    """study-payload-range: 2 controllers x masses 0.5 (twin), 5, 20, 40 kg x 6 replicates;
+    IAE = 10 + extra[controller] x mass (per replicate a small wobble)."""
+    rows = []
+    for v in ("grnn_smc", "nonadaptive_smc"):
+        for mass in (0.5, 5.0, 20.0, 40.0):
+            for r in range(6):
+                x = 10.0 + extra[v] * mass * (1 + wobble * math.sin(5 * r + mass + len(v)))
+                bad = v == "grnn_smc" and mass == 40.0 and r < lost_grnn
+                rows.append({"variant": v, "plant.payload.mass": mass, "seed": r,
+                             "status": "diverged" if bad else "ok", "IAE": x})  # fmt: skip
+    sp = spec({"plant.payload.mass": [0.5, 5.0, 20.0, 40.0]},
+              {"plant.payload.mass": 0.5}, reps=6)  # fmt: skip
+    return Study("study-payload-range", pd.DataFrame(rows), ("plant.payload.mass",), spec=sp)
+
+
+def test_robustness_constant_payload_range_each_verdict():
+    """Check (c) alone: GRNN-SMC's extra IAE of a heavier constant payload against the SMC's
+    on the same replicates; losing tracking significantly more often fails."""
+
+    def one(st):
+        v = verdict("robustness-payload", ClaimInputs(studies={"study-payload-range": st}))
+        assert len(v.checks) == 1 and v.checks[0].text.startswith("(c) constant payload")
+        return v
+
+    assert one(range_study({"grnn_smc": 0.5, "nonadaptive_smc": 1.0})).verdict == R
+    assert one(range_study({"grnn_smc": 1.0, "nonadaptive_smc": 0.5})).verdict == N
+    assert one(range_study({"grnn_smc": 1.0, "nonadaptive_smc": 1.0}, wobble=0.5)).verdict == INC
+    v = one(range_study({"grnn_smc": 0.5, "nonadaptive_smc": 1.0}, lost_grnn=6))
+    assert v.verdict == N, v.checks[0].text
+    assert "6 pairs left out" in v.checks[0].text and "grnn_smc 6/18" in v.checks[0].text
+
+
 # ----------------------------------------------------------------------------- structure
 def structure_study(iae: dict[str, list[list[float]]]) -> Study:
     """Five zip points; point 3 (index 2) is the paper's (points [3,3,2,2], spread 1, hidden 20)."""
@@ -365,7 +549,9 @@ def structure_study(iae: dict[str, list[list[float]]]) -> Study:
                     }
                 )
     swept = ("controller.grnn.points", "controller.grnn.spread", "controller.mlp.hidden")
-    return Study("study-observer-structure", pd.DataFrame(rows), swept)
+    zipped = {"controller.grnn.spread": spread, "controller.mlp.hidden": hidden}
+    sp = spec(zip=zipped, reference={"controller.mlp.hidden": 20})
+    return Study("study-observer-structure", pd.DataFrame(rows), swept, spec=sp)
 
 
 def exp1_cfgs() -> dict[str, Run]:
@@ -497,8 +683,12 @@ def drift_study(bounded: list[float], unbounded: list[float], lost_b=0, lost_u=0
                     "w_norm_b_max": 0.0,
                 }
             )
+    grid = {"controller.adaptation_signal": ["saturation", "linear"], "faults.rate": [0.01, 0.05]}
     return Study(
-        "study-weight-drift", pd.DataFrame(rows), ("controller.adaptation_signal", "faults.rate")
+        "study-weight-drift",
+        pd.DataFrame(rows),
+        ("controller.adaptation_signal", "faults.rate"),
+        spec=spec(grid),
     )
 
 

@@ -220,6 +220,7 @@ def run_plan(
     when it is given.
     """
     from scararepro.cli.console import run_with_console, run_with_progress
+    from scararepro.cli.space import refine_after_sweep
     from scararepro.results.logs import read_trial_log
     from scararepro.sweeps.executors import make_executor
 
@@ -283,6 +284,7 @@ def run_plan(
         tell(f"{sw.name} done", force=True)
         if code:
             return _fill(summary, exps_out, studies_out, code)
+        refine_after_sweep(sw, runs, quiet=silent)  # a design study's best point (model.md 7)
     return _fill(summary, exps_out, studies_out, 0)
 
 
