@@ -126,7 +126,10 @@ def test_same_config_and_seed_give_identical_bits(tmp_path):
     for col in sa.columns:
         assert np.array_equal(sa[col].to_numpy(), sb[col].to_numpy()), col
     assert json.loads((tmp_path / "a/metrics.json").read_text())["seed"] == 7
-    assert a.metrics == b.metrics
+    # NaN-safe: a 1 s trial's chattering window (chatter_skip 1 s) is empty: NaN in both
+    assert a.metrics.keys() == b.metrics.keys()
+    assert all(x == b.metrics[k] or (x != x and b.metrics[k] != b.metrics[k])
+               for k, x in a.metrics.items())  # fmt: skip
 
 
 def test_diverging_trial_is_reported_not_written_as_nans():

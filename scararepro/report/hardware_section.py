@@ -97,8 +97,10 @@ def analyse(df: pd.DataFrame) -> list[Point]:
         wide = g[g["status"] == "ok"].pivot_table(
             index="seed", columns="saturation", values=["IAE", *CHATTER], aggfunc="first"
         )
-        wide = wide.dropna(axis=0, how="any") if len(wide) else wide
         have = len(wide) and all(("IAE", s) in wide.columns for s in SATS)
+        if have:  # pairs: seeds with every saturation's IAE (chattering may be NaN: n/a)
+            wide = wide.dropna(axis=0, how="any", subset=[("IAE", s) for s in SATS])
+            have = len(wide) > 0
         if have:
             base = wide[("IAE", "sin_atan")].to_numpy(float)
             rs = mean_ci(wide[("IAE", "sat")].to_numpy(float) / base)
@@ -111,7 +113,8 @@ def analyse(df: pd.DataFrame) -> list[Point]:
                         wide[(c, "sat")].to_numpy(float) - wide[(c, "sin_atan")].to_numpy(float)
                     ),
                 )
-                for c in CHATTER
+                for c in CHATTER  # an empty chattering window stores none: no such column
+                if (c, "sat") in wide.columns and (c, "sin_atan") in wide.columns
             )
             n = len(wide)
         else:
