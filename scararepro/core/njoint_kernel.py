@@ -2,7 +2,10 @@
 
 The same sample loop as the reference :func:`scararepro.core.sim.simulate` on a described
 arm, compiled with numba as one call per trial, in named stages called in the reference
-loop's order (sense, measure, nominal model, control law, adapt, advance the plant):
+loop's order (``sense_stage``, ``measure_stage``, ``nominal_stage``, ``law_stage``, the
+observer's terms, ``close_loop``, its update, ``command_stage``, ``sample_check``,
+``plant_stage``), the trial's numbers in argument groups (nominal model, plant, reference,
+controller, observers, hardware):
 
 * the true plant is the same :class:`scararepro.core.robot.RobotPlant` (its MuJoCo models
   and data), stepped by MuJoCo's C ``mj_step`` called from the kernel;
@@ -37,7 +40,7 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
-from numba import cfunc, njit, types
+from numba import njit, types
 from numba.core.errors import NumbaExperimentalFeatureWarning
 from numba.experimental.function_type import WrapperAddressProtocol
 
@@ -57,7 +60,6 @@ KINDS = {"smc": OBS_NONE, "grnn": OBS_GRNN, "mlp": OBS_MLP}
 _SIG_MD = types.void(types.intp, types.intp)  # f(const mjModel*, mjData*)
 _SIG_MULM = types.void(types.intp, types.intp, types.uintp, types.uintp)  # mj_mulM
 _SIG_RNE = types.void(types.intp, types.intp, types.int32, types.uintp)  # mj_rne
-_SIG_SAT = types.float64(types.float64)
 
 
 class CFunction(WrapperAddressProtocol):
@@ -88,18 +90,12 @@ def mujoco_functions() -> tuple[CFunction, ...]:
     return tuple(out)
 
 
-_SATURATIONS: dict[int, tuple[Any, Any]] = {}
-
-
 def compiled_scalar(entry: satmod.Saturation) -> Any:
-    """``entry.scalar`` as a ``float64(float64)`` cfunc (once per process)."""
-    scalar = entry.scalar
-    assert scalar is not None
-    hit = _SATURATIONS.get(id(scalar))
-    if hit is None or hit[0] is not scalar:
-        hit = (scalar, cfunc(_SIG_SAT, cache=False)(scalar))
-        _SATURATIONS[id(scalar)] = hit
-    return hit[1]
+    """``entry.scalar`` as a ``float64(float64)`` cfunc: the SR-800 engine's
+    :func:`scararepro.core.engine.compiled_saturation` (one compiled form per saturation)."""
+    from scararepro.core.engine import compiled_saturation
+
+    return compiled_saturation(entry)
 
 
 # ----------------------------------------------------------------------------- stages
