@@ -115,3 +115,19 @@ def test_the_run_line_of_an_n_joint_arm_names_every_joint(cli, tmp_path):
     sr = ROOT / "configs" / "paper" / "exp1-controllers.yaml"
     res = cli("run", sr, "--out", tmp_path / "runs", "--set", "timing.T=0.05", "-k", "grnn")
     assert res.exit_code == 0 and "grnn_smc: ok" in res.stdout and "max|e| over" not in res.stdout
+
+
+@pytest.mark.parametrize(("arm", "n"), [("panda", 7), ("ur5", 6)])
+def test_the_robots_studies_expand_as_documented_and_stay_out_of_reproduce(arm, n):
+    """configs/studies/robots/*.yaml: 3 controllers x 3 saturations x 3 b2 x 3 payload
+    steps x 2 replicates = 162 trials, unit the condition, on the n-joint example; not in the
+    folder `make reproduce` reads (it needs the robots extra)."""
+    from scararepro.cli.reproduce import make_plan
+    from scararepro.sweeps.spec import load_sweep
+
+    sw = load_sweep(ROOT / "configs" / "studies" / "robots" / f"{arm}.yaml")
+    assert len(sw.trials) == 162 and sw.spec.analysis_unit == "condition"
+    assert {t.config.saturation.kind for t in sw.trials} == {"sat", "tanh", "sin_atan"}
+    assert {t.config.controller.kind for t in sw.trials} == {"smc", "grnn", "mlp"}
+    assert all(len(t.config.trajectory.vectors(n).centre) == n for t in sw.trials[:3])
+    assert all("robots" not in str(p) for p in make_plan(ROOT).study_files)
