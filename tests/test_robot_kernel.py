@@ -212,3 +212,30 @@ def test_the_compiled_loop_on_the_sr800_urdf_is_the_analytic_trial(kind):
     for f in ("q", "dq", "e", "u", "delta_hat", "w_norms"):
         x, y = getattr(ra, f), getattr(rg, f)
         assert np.abs(x - y).max() <= 1e-9 * max(np.abs(x).max(), 1.0), f
+
+
+def test_a_plugin_effect_runs_on_the_reference_loop_per_joint(monkeypatch):
+    """An added hardware effect (``plant.effects``, Python code) is not compiled: ``auto``
+    runs the reference loop, which says why and applies it to every joint (here the drive
+    applies half the command: the trial differs from the plain one)."""
+    import scararepro.core.hardware as hw
+    from scararepro.config import EffectConfig
+
+    class Half:
+        def measure(self, q, dq, t):
+            return q, dq
+
+        def command(self, u, t):
+            return 0.5 * np.asarray(u)
+
+    monkeypatch.setitem(
+        hw.EFFECTS, "_half", hw.HardwareEffect("_half", lambda o, ts, n: Half(), {})
+    )
+    plain = _trial("panda.yaml", "nonadaptive_smc", T=0.05)
+    cfg = plain.model_copy(update={"plant": plain.plant.model_copy(
+        update={"effects": (EffectConfig(kind="_half"),)})})  # fmt: skip
+    res, used = loop.run(cfg)
+    assert used == "reference"
+    assert res.extra["engine_fallback"] == "hardware effect '_half' (plant.effects) is not compiled"
+    ref, _ = loop.run(plain)
+    assert np.abs(res.q[-1] - ref.q[-1]).max() > 1e-4
