@@ -95,9 +95,16 @@ def analyse(df: pd.DataFrame) -> list[Point]:
         g = df[df["notes"] == label]
         lost = {s: int(g.loc[g["saturation"] == s, "__lost__"].sum()) for s in SATS}
         wide = g[g["status"] == "ok"].pivot_table(
-            index="seed", columns="saturation", values=["IAE", *CHATTER], aggfunc="first"
+            index="seed",
+            columns="saturation",
+            values=["IAE", *CHATTER],
+            aggfunc="first",
+            dropna=False,
         )
-        wide = wide.dropna(axis=0, how="any") if len(wide) else wide
+        iae_cols = [("IAE", s) for s in SATS if ("IAE", s) in wide.columns]
+        # a seed counts if its IAE is stored for every saturation; a chattering index may be
+        # n/a (an empty window) without dropping the seed's IAE ratios
+        wide = wide.dropna(axis=0, how="any", subset=iae_cols) if len(wide) else wide
         have = len(wide) and all(("IAE", s) in wide.columns for s in SATS)
         if have:
             base = wide[("IAE", "sin_atan")].to_numpy(float)
