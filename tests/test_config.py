@@ -15,6 +15,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from scararepro.config import ConfigError, TrialConfig, load_experiment
+from scararepro.core.controllers import CONTROLLERS, LAW_FORMS
+from scararepro.core.saturation import SATURATIONS
 
 BAD = sorted((DATA / "bad_configs").glob("*.yaml"))
 GOOD = DATA / "good" / "two_trials.yaml"
@@ -152,13 +154,13 @@ trials = st.fixed_dictionaries(
                      max_size=20)},
     optional={
         "controller": st.fixed_dictionaries({}, optional={
-            "kind": st.sampled_from(["smc", "grnn", "mlp"]),
-            "law_form": st.sampled_from(["paper", "textbook"]),
+            "kind": st.sampled_from(sorted(CONTROLLERS)),
+            "law_form": st.sampled_from(sorted(LAW_FORMS)),
             "gains": st.fixed_dictionaries({}, optional={
                 "b1": pos, "b3": st.floats(0, 100), "alpha": st.one_of(pos, st.tuples(pos, pos)),
             }),
         }),
-        "saturation": st.fixed_dictionaries({"kind": st.sampled_from(["sat", "tanh", "sin_atan"])}),
+        "saturation": st.fixed_dictionaries({"kind": st.sampled_from(sorted(SATURATIONS))}),
         "trajectory": st.one_of(
             st.fixed_dictionaries({"space": st.just("joint"), "centre": pair}),
             st.fixed_dictionaries({"space": st.just("cartesian"),
@@ -259,7 +261,7 @@ TRIAL = "experiment: e\ntrials:\n  - name: a\n"
         ("controller: {gains: {zzz: 1}}", "controller.gains.zzz (line 4): unknown key"),
         ("controller: {gains: {alpha: abc}}", "controller.gains.alpha (line 4): Input should be a valid number, unable to parse string as a number (got 'abc')"),  # noqa: E501
         ("controller: {gains: {alpha: [1, -1]}}", "controller.gains.alpha (line 4): Value error, must be >= 0 (got [1, -1])"),  # noqa: E501
-        ("controller: {kind: foo}", "controller.kind (line 4): Value error, unknown controller kind 'foo'; expected one of ['grnn', 'mlp', 'smc'] (got 'foo')"),  # noqa: E501
+        ("controller: {kind: foo}", f"controller.kind (line 4): Value error, unknown controller kind 'foo'; expected one of {sorted(CONTROLLERS)} (got 'foo')"),  # noqa: E501
         ("metrics: {units: grad}", "metrics.units (line 4): got 'grad'; expected 'rad' or 'deg'"),
         ("timing: {T: true}", "timing.T (line 4): Value error, got a boolean (YAML true/false/yes/no/on/off); expected a value (got True)"),  # noqa: E501
         ("controller: {gains: {alpha: [1, true]}}", "controller.gains.alpha (line 4): Value error, got a boolean (YAML true/false/yes/no/on/off); expected a value (got [1, True])"),  # noqa: E501

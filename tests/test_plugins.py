@@ -113,11 +113,20 @@ def _check_oracles(out: Path) -> dict[str, dict]:
     return got
 
 
-def _check_engines(folder: Path, pythonpath: Path | None) -> None:
+def _check_engines(folder: Path, pythonpath: Path | None, every: bool = True) -> None:
     """reference, auto and numba on the toys; the compiled saturation agrees with the
-    reference to the engine contract (1e-12 relative IAE)."""
+    reference to the engine contract (1e-12 relative IAE). ``every=False``: ``auto`` (numba
+    where it can, the reference loop elsewhere) and the ``numba`` refusal only."""
     cfg = folder / "toys.yaml"
     runs = {}
+    if not every:
+        out = folder / "runs-auto"
+        res = _scararepro(["run", cfg, "--out", out, "--engine", "auto"], folder, pythonpath)
+        assert res.returncode == 0, res.stderr
+        auto = _check_oracles(out)
+        assert [auto[n]["engine"] for n in NAMES] == ["numba", "reference", "reference", "numba"]
+        _check_refused(folder, pythonpath)
+        return
     for engine in ("reference", "auto"):
         out = folder / f"runs-{engine}"
         res = _scararepro(["run", cfg, "--out", out, "--engine", engine], folder, pythonpath)
@@ -138,6 +147,12 @@ def _check_engines(folder: Path, pythonpath: Path | None) -> None:
     for n in ("sat", "trj"):
         m, _ = _trial(out, n)
         assert m["engine"] == "numba" and m["IAE"] == auto[n]["IAE"]
+    _check_refused(folder, pythonpath)
+
+
+def _check_refused(folder: Path, pythonpath: Path | None) -> None:
+    """``--engine numba`` on trials it cannot run: one line, exit 2, nothing written."""
+    cfg = folder / "toys.yaml"
     res = _scararepro(["run", cfg, "--out", folder / "runs-refused", "--engine", "numba"], folder,
                       pythonpath)  # fmt: skip
     assert res.returncode == 2 and "Traceback" not in res.stderr
@@ -184,13 +199,13 @@ def _install(site: Path, source: str) -> None:
     (info / "top_level.txt").write_text("scararepro_toys\n", encoding="utf-8")
 
 
-def test_the_docs_example_plugin_as_an_installed_entry_point_runs_on_every_engine(tmp_path):
+def test_the_docs_example_plugin_as_an_installed_entry_point_runs_with_engine_auto(tmp_path):
     site = tmp_path / "site"
     _install(site, doc_plugin())
     work = tmp_path / "work"
     work.mkdir()
     _experiment(work, named=False)
-    _check_engines(work, site)
+    _check_engines(work, site, every=False)  # the engines' agreement: the test above
     man = json.loads((work / "runs-auto" / "toys" / "manifest.json").read_text())
     (rec,) = man["plugins"]
     assert (rec["source"], rec["name"], rec["distribution"], rec["version"]) == (

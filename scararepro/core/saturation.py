@@ -15,8 +15,8 @@ Examples
 >>> import numpy as np
 >>> float(SATURATIONS["sin_atan"](np.array(1.0)))  # 1/sqrt(2)
 0.7071067811865475
->>> sorted(SATURATIONS)
-['sat', 'sin_atan', 'tanh']
+>>> {"sat", "tanh", "sin_atan"} <= set(SATURATIONS)  # the built-in ones (and any added)
+True
 >>> SATURATIONS["sat"].scalar(3.0)
 1.0
 """
