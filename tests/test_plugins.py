@@ -438,3 +438,27 @@ def test_the_docs_file_counts_are_what_the_example_needs(tmp_path, clean_plugins
     plugin = plugins.load("./my_plugin.py", tmp_path, lambda k: ControllerConfig(kind=k))
     added = sorted(item.split(":")[0] for item in plugin.registered)
     assert added == sorted(ONE_FILE_ROWS.values())
+
+
+def test_a_plugin_effect_on_a_described_arm_runs_on_the_reference_loop(tmp_path, clean_plugins):
+    """The n-joint compiled loop declines ``plant.effects`` as the SR-800's does; ``auto``
+    then runs the reference loop, which applies the effect on every joint (the Panda's 7)."""
+    pytest.importorskip("pinocchio")
+    pytest.importorskip("mujoco")
+    from scararepro.core import loop
+
+    (tmp_path / "my_plugin.py").write_text(doc_plugin(), encoding="utf-8")
+    text = (ROOT / "configs" / "examples" / "panda.yaml").read_text(encoding="utf-8")
+    cfg_file = tmp_path / "panda.yaml"
+    cfg_file.write_text(f"plugins: [{tmp_path / 'my_plugin.py'}]\n" + text, encoding="utf-8")
+    exp = load_experiment(cfg_file)
+    cfg = exp.trials[0]
+    eff = {"effects": [{"kind": "encoder_offset", "options": {"offset": 0.003}}]}
+    plant = type(cfg.plant).model_validate({**cfg.plant.model_dump(), **eff})
+    cfg = cfg.model_copy(
+        update={"plant": plant, "timing": cfg.timing.model_copy(update={"T": 0.03})}
+    )
+    assert "plant.effects" in (loop.unsupported_reason(cfg) or "")
+    res, used = loop.run(cfg, "auto")
+    assert used == "reference" and res.status == "ok" and res.e.shape[1] == 7
+    np.testing.assert_allclose(res.e - (res.q - res.q_ref), 0.003, rtol=0, atol=1e-14)

@@ -61,6 +61,24 @@ def run(cfg: TrialConfig, engine: str = "auto", progress=None) -> tuple[SimResul
     return _with_delta(cfg, res), "reference"
 
 
+def unsupported_reason(cfg: TrialConfig) -> str | None:
+    """Why no compiled loop runs ``cfg`` (one line), or None: the SR-800's kernel
+    (:func:`scararepro.core.engine.unsupported_reason`) or, for a described arm, the n-joint
+    one (:func:`scararepro.core.njoint_kernel.unsupported_reason`), as :func:`run` chooses.
+    """
+    if cfg.plugins:
+        from scararepro.config import ensure_plugins
+
+        ensure_plugins(cfg)
+    if cfg.robot != "sr800":
+        from scararepro.core import njoint_kernel as nk
+
+        return nk.unsupported_reason(cfg)
+    from scararepro.core import engine as eng
+
+    return eng.unsupported_reason(cfg)
+
+
 def _run_robot(cfg: TrialConfig, engine: str, progress) -> tuple[SimResult, str]:
     """A described arm: the compiled n-joint loop (:mod:`scararepro.core.njoint_kernel`)
     when it supports ``cfg`` and ``engine`` allows it, else the reference loop."""

@@ -666,6 +666,9 @@ def unsupported_reason(cfg: TrialConfig) -> str | None:
     why = missing()
     if why:
         return why
+    if cfg.plant.effects:  # the added effects of plugins (hardware.EFFECTS) are Python code
+        kinds = ", ".join(repr(e.kind) for e in cfg.plant.effects)
+        return f"hardware effect {kinds} (plant.effects) is not compiled"
     c = cfg.controller
     entry = ctl.CONTROLLERS.get(c.kind)
     if c.kind not in KINDS or entry is None or entry.engine_code != KINDS[c.kind]:

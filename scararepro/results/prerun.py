@@ -61,15 +61,15 @@ def check_trials(
     ``only`` names the selected trials (``run --trial`` / ``-k``); None selects all. Trials
     with the same plant, timing and reference are checked once. With ``engine="numba"``
     every selected trial must be one the compiled engine runs
-    (:func:`scararepro.core.engine.unsupported_reason`: a plugin's observer or hardware
-    effect, a described arm, ... are not), so that none fails half-way through a run.
+    (:func:`scararepro.core.loop.unsupported_reason`: a plugin's observer or hardware
+    effect, ... are not), so that none fails half-way through a run.
     """
     seen: set[str] = set()
     for cfg in _selected(trials, only):
         if getattr(cfg, "source", "sim") != "sim":
             continue
         if engine == "numba":
-            from scararepro.core.engine import unsupported_reason
+            from scararepro.core.loop import unsupported_reason
 
             why = unsupported_reason(cfg)
             if why:
