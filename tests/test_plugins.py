@@ -462,3 +462,22 @@ def test_a_plugin_effect_on_a_described_arm_runs_on_the_reference_loop(tmp_path,
     res, used = loop.run(cfg, "auto")
     assert used == "reference" and res.status == "ok" and res.e.shape[1] == 7
     np.testing.assert_allclose(res.e - (res.q - res.q_ref), 0.003, rtol=0, atol=1e-14)
+
+
+def test_engine_numba_pre_run_check_asks_the_loop_that_would_run(tmp_path, cli, clean_plugins):
+    """``--engine numba --dry-run`` passes a described arm (the n-joint kernel runs it) and
+    the SR-800's paper trials, and refuses a trial with a plugin's effect, in one line."""
+    pytest.importorskip("pinocchio")
+    pytest.importorskip("mujoco")
+    for name in ("examples/panda.yaml", "paper/exp1-controllers.yaml"):
+        res = cli("run", ROOT / "configs" / name, "--engine", "numba", "--dry-run",
+                  "--out", tmp_path / "runs")  # fmt: skip
+        assert res.exit_code == 0, res.stderr
+    (tmp_path / "my_plugin.py").write_text(doc_plugin(), encoding="utf-8")
+    cfg = _experiment(tmp_path, named=True)
+    res = cli("run", cfg, "--engine", "numba", "--dry-run", "-k", "fx", "--out", tmp_path / "r")
+    assert res.exit_code == 2
+    assert res.stderr.strip() == (
+        f"error: {cfg}: trial 'fx': --engine numba: hardware effect 'encoder_offset' "
+        "(plant.effects) is not compiled (--engine auto runs it on the reference loop)"
+    )
