@@ -305,10 +305,10 @@ def test_diverged_and_error_trials_are_recorded_and_do_not_stop(tmp_path, monkey
     )
     real = loop.run
 
-    def flaky(cfg, engine="auto", progress=None):
+    def flaky(cfg, engine="auto", progress=None, **kw):
         if cfg.controller.gains.b1 == 21.0 and cfg.plant.dq_max == 100.0:
             raise FloatingPointError("boom")
-        return real(cfg, engine, progress)
+        return real(cfg, engine, progress, **kw)
 
     monkeypatch.setattr(loop, "run", flaky)
     s = run(load_sweep(f), tmp_path / "runs")
@@ -346,3 +346,43 @@ def test_cli_sweep_runs_and_prints_summary(tmp_path, cli):
     assert r.exit_code == 0, r.stderr
     assert "tiny-sweep" in r.stdout and "ok 2" in r.stderr
     assert (tmp_path / "runs" / "tiny-sweep" / SWEEP_TABLE).is_file()
+
+
+def test_build_table_keeps_metric_columns_float_when_every_value_is_missing():
+    """Issue 25.7: every chattering window empty (stored as null) is a float NaN column, so
+    comparisons and means work on it; a text column stays text."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from scararepro.sweeps.run import build_table
+
+    sw = SimpleNamespace(swept_keys=[], spec=SimpleNamespace(drawn_keys=[]))
+    rows = {i: {"trial_index": i, "status": "ok", "reason": None, "IAE": 1.0 + i,
+                "chatter_pct_u1": None, "chatter_pct_u2": None if i else 3.0}
+            for i in range(3)}  # fmt: skip
+    df = build_table(sw, rows)
+    assert df["chatter_pct_u1"].dtype == float and df["chatter_pct_u1"].isna().all()
+    assert df["chatter_pct_u2"].dtype == float and df["chatter_pct_u2"].iloc[0] == 3.0
+    assert bool((df["chatter_pct_u1"] > 1.0).any()) is False  # NaN-safe: no TypeError
+    assert df["reason"].dtype == object  # not a metric
+    assert np.isnan(df["chatter_pct_u2"].iloc[1])
+
+
+def test_summary_rows_come_in_the_studys_order_not_as_strings():
+    """Issue 25.7: the hardware study's labels 'elastic K 300, 1000, 10000' as listed, where a
+    string sort gave 1000, 10000, 300; a grid's values in the order the spec writes them."""
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    from scararepro.sweeps import summaries as sm
+
+    labels = ["elastic K 300", "elastic K 1000", "elastic K 10000"]
+    rows = [{"variant": "grnn", "notes": lab, "status": "ok", "IAE": 1.0 + i, "seed": s}
+            for i, lab in enumerate(labels) for s in range(2)]  # fmt: skip
+    spec = SimpleNamespace(grid={}, zip={"notes": labels}, random=None, replicates=2,
+                           drawn_keys=[])  # fmt: skip
+    df = pd.DataFrame(rows)
+    got = [r.group[1] for r in sm.summary_rows(df, spec, lost=[False] * len(df))]
+    assert got == labels and sorted(labels) != labels  # a string sort would differ

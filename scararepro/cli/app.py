@@ -582,6 +582,17 @@ def sweep(
         ),
     ] = None,  # fmt: skip
     set_: SweepSetOpt = None,
+    design_n: Annotated[
+        int | None,
+        typer.Option(
+            "--design-n",
+            min=2,
+            metavar="N",
+            help="Points of the spec's design: (e.g. the full design of a study whose file "
+            "holds a reduced one; a Sobol' design of the same seed extends it, so stored "
+            "trials are reused).",
+        ),
+    ] = None,
     fresh: Annotated[bool, typer.Option(help="Re-run trials even if already stored.")] = False,
     engine: EngineOpt = Engine.auto,
     progress: Annotated[bool, typer.Option(help="Show the progress bar.")] = True,
@@ -597,7 +608,7 @@ def sweep(
     from scararepro.sweeps.spec import load_sweep
 
     try:
-        sw = load_sweep(spec, set_ or [])
+        sw = load_sweep(spec, set_ or [], design_n=design_n)
     except ConfigError as exc:
         fail(str(exc))
         return
@@ -619,6 +630,10 @@ def sweep(
             sw, out, executor=ex, resume=not fresh, engine=engine.value,
             show=progress and not quiet, quiet=quiet or json_, verbose=verbose,
         )  # fmt: skip
+        if code == 0 and summary is not None and summary.complete:
+            from scararepro.cli.space import refine_after_sweep
+
+            refine_after_sweep(sw, out, engine=engine.value, quiet=quiet or json_)
     except ResultsError as exc:
         fail(str(exc))
         return
@@ -657,8 +672,25 @@ def reproduce_cmd(
         Path | None, typer.Option("--reports", "-r", help="Report folder (default: ROOT/reports).")
     ] = None,
     pdf: Annotated[bool, typer.Option(help="Also render and check report.pdf.")] = True,
+    workers: Annotated[
+        int | None, typer.Option(min=1, help="Processes of the sweeps (default: CPU count).")
+    ] = None,
+    quiet: Annotated[
+        bool,
+        typer.Option(
+            "--quiet",
+            "-q",
+            help="Print only warnings, errors, the overall progress, the report and its check.",
+        ),
+    ] = False,
+    as_json: Json = False,
 ) -> None:
-    """Run both paper experiments and every study of ROOT/configs, then the report and its check."""
+    """Run both paper experiments and every study of ROOT/configs, then the report and its check.
+
+    Progress goes to stderr: each experiment's and study's, and a line on all of them
+    (trials done, the share of the samples, elapsed time and an estimate of the time left)
+    every 30 s and after each experiment and study.
+    """
     from scararepro.cli.reproduce import ReproduceError, reproduce
     from scararepro.config import ConfigError
     from scararepro.report.build import PdfUnavailable
@@ -667,7 +699,10 @@ def reproduce_cmd(
     from scararepro.results.storage import ResultsError
 
     try:
-        code = reproduce(root, out or root / "runs", reports or root / "reports", pdf=pdf)
+        code = reproduce(
+            root, out or root / "runs", reports or root / "reports", pdf=pdf,
+            workers=workers, quiet=quiet, as_json=as_json,
+        )  # fmt: skip
     except (ReproduceError, ConfigError, ResultsError, PreRunError, LogError) as exc:
         # LogError: a log trial in a paper config, refused before its experiment writes anything
         fail(str(exc))
