@@ -634,10 +634,10 @@ def test_mujoco_model_for_equals_set_params():
 
 @needs_mujoco
 def test_mujoco_plant_runs_compiled_from_the_disk_cache_in_fresh_processes():
-    """``_run`` stays cached with the MuJoCo branch: mj_step's address is an argument read
-    at each call, not a constant of the compiled code. Two fresh processes run a MuJoCo and
-    an analytic trial; the second loads the kernel from the cache (no miss, one signature)
-    and both give the same bits."""
+    """``kernel.run_trial`` stays cached with the MuJoCo branch: mj_step's address is an
+    argument read at each call, not a constant of the compiled code. Two fresh processes run
+    a MuJoCo and an analytic trial; the second loads the kernel from the cache (no miss, one
+    signature) and both give the same bits."""
     code = (
         "import sys; sys.path.insert(0, 'tests')\n"
         "from conftest import make_trial\n"
@@ -648,9 +648,9 @@ def test_mujoco_plant_runs_compiled_from_the_disk_cache_in_fresh_processes():
         " 'friction': {'coulomb_width': 0.0}}, controller={'kind': 'grnn'})\n"
         "    r = engine.simulate(cfg)\n"
         "    out.append(float(r.q[-1, 0]).hex())\n"
-        "st = engine._run.stats\n"
+        "st = engine.run_trial.stats\n"
         "print(sum(st.cache_misses.values()), sum(st.cache_hits.values()),"
-        " len(engine._run.signatures), *out)\n"
+        " len(engine.run_trial.signatures), *out)\n"
     )
     runs = [
         subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -1,0 +1,969 @@
+"""The compiled reference loop in named stages: one ``@njit`` function per stage of
+:func:`scararepro.core.sim.simulate`, and :func:`run_trial`, the sample loop that calls
+them in the reference loop's order.
+
+A trial comes in as the named groups of :mod:`scararepro.core.kernel_groups` (a
+:class:`~scararepro.core.kernel_groups.Trial`, built by
+:func:`scararepro.core.engine.prepare`); its state lives in the state groups there, small
+arrays that the stages update in place. The stages, in the order of a sample ``k``:
+
+====================  ==========================================  =====================
+stage                 what it does                                reference (sim.py)
+====================  ==========================================  =====================
+:func:`sense`         the state the encoder reads, delayed        ``_TruePlant.sensed``,
+                                                                  ``hardware.DelayLine``
+:func:`measure`       noise, quantisation, velocity estimate,     ``sim._measure``,
+                      a stale-measurement fault                   ``VelocityEstimator``
+:func:`control`       errors (eqs. 5-6), law (eq. 13), observer   ``SMC.step``
+                      terms, the algebraic loop u <-> delta^
+:func:`adapt`         weight laws (eqs. 29-30), robust terms,     ``controllers.adapt``
+                      the MLP's hidden layer
+:func:`command`       u_max, a lost command                       ``sim.simulate``
+:func:`record`        one row of the series                       ``sim.simulate``
+:func:`sample_check`  divergence test at t_k                      ``sim._at_sample``
+:func:`advance`       the true plant over one sample: rigid,      ``_TruePlant.advance``
+                      elastic, stick-slip or MuJoCo; the drive
+:func:`plant_check`   divergence test at t_{k+1}                  ``_TruePlant.runaway``
+====================  ==========================================  =====================
+
+Everything compiled is in this one file on purpose: numba's disk cache (``cache=True``)
+revalidates a function against its own source file only, so a stage in another module
+could change without :func:`run_trial`'s cached machine code noticing. A new stage or
+hardware effect goes here (a function, a call in :func:`run_trial` or :func:`advance`)
+with its numbers in a group of :mod:`~scararepro.core.kernel_groups` (docs/extending.md).
+
+The arithmetic is the reference's, operation by operation and in the same order, as scalar
+code (the two differ only in the summation order inside numpy's matmul / einsum, and in
+LAPACK's FMA: see :mod:`scararepro.core.engine`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from scararepro.core import hardware as hw
+from scararepro.core import scenario as sc
+from scararepro.core.kernel_groups import ArmState, ControlState, SenseState
+
+#: The kernel's observer branches; ``ControllerKind.engine_code`` names one of them.
+OBS_NONE, OBS_GRNN, OBS_MLP = 0, 1, 2
+#: The kernel's robust-adaptation branches; ``RobustLaw.engine_code`` names one of them.
+R_NONE, R_SIGMA, R_EMOD, R_DEADZONE, R_PROJECTION = 0, 1, 2, 3, 4
+#: The kernel's law forms and loop closures; ``LAW_FORMS[...]`` / ``LOOPS[...].engine_code``.
+LAW_PAPER, LAW_TEXTBOOK = 0, 1
+LOOP_SOLVE, LOOP_PREVIOUS = 0, 1
+#: The true plants of :func:`advance` (``Plant.kind``), as ``sim._TruePlant.kind``.
+PLANT_RIGID, PLANT_ELASTIC, PLANT_STICK, PLANT_MUJOCO = 0, 1, 2, 3
+
+#: The fields of an arm parameter row (``Law.model``, ``Plant.rows``), in order.
+ARM_FIELDS = ("a", "b", "d", "c11", "c12", "c21", "v1", "v2", "fc1", "fc2", "coulomb_width")
+
+#: Series columns written by :func:`record`, in order.
+KERNEL_COLUMNS = (
+    "q1", "q2", "dq1", "dq2", "e1", "e2", "r1", "r2", "u1", "u2",
+    "delta_hat1", "delta_hat2", "w_norm_a", "w_norm_b",
+)  # fmt: skip
+NCOL = len(KERNEL_COLUMNS)
+
+#: Status codes: :mod:`scararepro.core.scenario`'s, shared with the reference.
+OK, NONFINITE_U, NONFINITE_STATE, DQ_MAX = sc.OK, sc.NONFINITE_U, sc.NONFINITE_STATE, sc.DQ_MAX
+E_RANGE, W_RANGE, NONFINITE_VEL = sc.E_RANGE, sc.W_RANGE, sc.NONFINITE_VEL
+NONFINITE_MOTOR, NONFINITE_DRIVE = sc.NONFINITE_MOTOR, sc.NONFINITE_DRIVE
+MOTOR_DQ_MAX, TWIST, MUJOCO_RESET = sc.MOTOR_DQ_MAX, sc.TWIST, sc.MUJOCO_RESET
+
+
+# ----------------------------------------------------------------------------- numerics
+#: The drive's torque inside a held sample: the reference's one definition, compiled.
+_lag_torque = njit(cache=True)(hw.lag_torque)
+#: The slipping dry friction's Stribeck curve: the reference's one definition, compiled.
+_stribeck = njit(cache=True)(hw.stribeck)
+#: The divergence test's range check: the reference's one definition, compiled.
+_outside = njit(cache=True)(sc.outside)
+
+
+@njit(cache=True)
+def _pw_block(a, lo, n):
+    """numpy's pairwise-sum leaf for ``n <= 128`` (8 accumulators), exact order."""
+    if n < 8:
+        res = 0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - (n % 8):
+        j = lo + i
+        r0 += a[j]
+        r1 += a[j + 1]
+        r2 += a[j + 2]
+        r3 += a[j + 3]
+        r4 += a[j + 4]
+        r5 += a[j + 5]
+        r6 += a[j + 6]
+        r7 += a[j + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def _pairwise_sum(a, lo, n):
+    """``a[lo:lo + n].sum()`` in numpy's exact pairwise order (8 accumulators, block 128).
+
+    The recursion ``sum(left n2) + sum(rest)``, ``n2 = n // 2 - (n // 2) % 8``, runs on an
+    explicit stack (numba's on-disk cache of recursive functions is not reliable).
+    """
+    if n <= 128:
+        return _pw_block(a, lo, n)
+    st_lo = np.empty(192, dtype=np.int64)
+    st_n = np.empty(192, dtype=np.int64)  # -1 marks "add the top two values"
+    vals = np.empty(96)
+    sp = 0
+    nv = 0
+    st_lo[0] = lo
+    st_n[0] = n
+    sp = 1
+    while sp > 0:
+        sp -= 1
+        clo = st_lo[sp]
+        cn = st_n[sp]
+        if cn < 0:
+            vals[nv - 2] = vals[nv - 2] + vals[nv - 1]
+            nv -= 1
+        elif cn <= 128:
+            vals[nv] = _pw_block(a, clo, cn)
+            nv += 1
+        else:
+            n2 = cn // 2
+            n2 -= n2 % 8
+            st_n[sp] = -1
+            st_lo[sp + 1] = clo + n2
+            st_n[sp + 1] = cn - n2
+            st_lo[sp + 2] = clo
+            st_n[sp + 2] = n2
+            sp += 3
+    return vals[0]
+
+
+@njit(cache=True)
+def _norm_gauss(x, cen, spread, out):
+    """Normalised Gaussians of the scaled input ``x`` at ``cen`` into ``out`` (eq. 19)."""
+    n, dim = cen.shape
+    den = 2.0 * spread * spread
+    zmax = -np.inf
+    for k in range(n):
+        d = cen[k, 0] - x[0]
+        d2 = d * d
+        for j in range(1, dim):
+            d = cen[k, j] - x[j]
+            d2 += d * d
+        z = -d2 / den
+        out[k] = z
+        if z > zmax:
+            zmax = z
+    for k in range(n):
+        out[k] = math.exp(out[k] - zmax)
+    s = _pairwise_sum(out, 0, n)
+    for k in range(n):
+        out[k] = out[k] / s
+
+
+@njit(cache=True)
+def _project(w, bound):
+    """Scale ``w`` back onto ``||w||_2 <= bound`` in place (projection modification)."""
+    n2 = 0.0
+    for k in range(w.shape[0]):
+        n2 += w[k] * w[k]
+    n = math.sqrt(n2)
+    if n > bound:
+        f = bound / n
+        for k in range(w.shape[0]):
+            w[k] *= f
+
+
+@njit(cache=True)
+def _sign(x):
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return x  # 0.0, -0.0 or nan, as numpy.sign
+
+
+@njit(cache=True)
+def _bias(q1, dq0, dq1, p):
+    """``N(q, dq) = C(q, dq) dq + f(dq)`` for parameter row ``p`` (model.bias)."""
+    s2 = math.sin(q1)
+    c00 = p[3] * s2 * dq1
+    c01 = p[4] * s2 * (dq0 + dq1)
+    c10 = p[5] * s2 * dq0
+    w = p[10]
+    if w > 0.0:
+        g0 = math.tanh(dq0 / w)
+        g1 = math.tanh(dq1 / w)
+    else:
+        g0 = _sign(dq0)
+        g1 = _sign(dq1)
+    n0 = (c00 * dq0 + c01 * dq1) + (p[6] * dq0 + p[8] * g0)
+    n1 = (c10 * dq0 + 0.0 * dq1) + (p[7] * dq1 + p[9] * g1)
+    return n0, n1
+
+
+@njit(cache=True)
+def _mass(q1, p):
+    c2 = math.cos(q1)
+    return p[0] + 2.0 * p[1] * c2, p[2] + p[1] * c2, p[2]
+
+
+@njit(cache=True)
+def _fdyn(q0, q1, dq0, dq1, u0, u1, p):
+    """``ddq = M(q)^-1 (u - N(q, dq))`` (model.forward_dynamics)."""
+    m00, m01, m11 = _mass(q1, p)
+    n0, n1 = _bias(q1, dq0, dq1, p)
+    r0 = u0 - n0
+    r1 = u1 - n1
+    det = m00 * m11 - m01 * m01
+    return (m11 * r0 - m01 * r1) / det, (-m01 * r0 + m00 * r1) / det
+
+
+@njit(cache=True)
+def _solve2(m00, m01, m10, m11, r0, r1):
+    """``M^-1 r`` for a 2x2 ``M`` as LAPACK's ``gesv`` (``np.linalg.solve``) forms it: LU
+    with partial pivoting, the multiplier by the pivot's reciprocal (equal to it to an ulp:
+    numpy's OpenBLAS 0.3.31 forms ``r1 - l r0`` and ``r0 - m01 x1`` with FMA, measured on
+    random mass matrices to differ in ~1/4 of the calls)."""
+    if abs(m10) > abs(m00):
+        m00, m01, m10, m11 = m10, m11, m00, m01
+        r0, r1 = r1, r0
+    lf = m10 * (1.0 / m00)
+    u11 = m11 - lf * m01
+    x1 = (r1 - lf * r0) / u11
+    return (r0 - m01 * x1) / m00, x1
+
+
+@njit(cache=True)
+def _erhs(q0, q1, dq0, dq1, th0, th1, dth0, dth1, tau0, tau1, p, ek, ed, jm):
+    """Accelerations ``(ddq, ddth)`` of the two-mass arm (hardware.elastic_rhs); ``ek``,
+    ``ed``, ``jm`` are the per-joint ``(K, D, J_m)`` pairs."""
+    s0 = ek[0] * (th0 - q0) + ed[0] * (dth0 - dq0)
+    s1 = ek[1] * (th1 - q1) + ed[1] * (dth1 - dq1)
+    m00, m01, m11 = _mass(q1, p)
+    n0, n1 = _bias(q1, dq0, dq1, p)
+    a0, a1 = _solve2(m00, m01, m01, m11, s0 - n0, s1 - n1)
+    return a0, a1, (tau0 - s0) / jm[0], (tau1 - s1) / jm[1]
+
+
+# ----------------------------------------------------------------------------- stick-slip
+# hardware.stick_substep and its helpers, as scalar code in the reference's order. The
+# state of the joints is ``stuck`` (bool, 2) and ``sdir`` (the direction each slipping
+# joint's friction opposes, 2), updated in place as hardware.StickState; ``sp`` is
+# hardware.StickParams as ``(fc0, fc1, fs0, fs1, vs)``; ``p`` the true plant's row without
+# its dry friction (hardware._smooth); ``dv`` the drive, ``(tau0, tau1, u0, u1, wc0, wc1,
+# rate0, rate1)``, with the torque at the start of the sample.
+
+
+@njit(cache=True)
+def _drive_torque(dv, s, drive):
+    """``Drive.torque(u, s)``: the held command, or the drive's torque ``s`` into the sample."""
+    if not drive:
+        return dv[2], dv[3]
+    return _lag_torque(dv[0], dv[2], s, dv[4], dv[6]), _lag_torque(dv[1], dv[3], s, dv[5], dv[7])
+
+
+@njit(cache=True)
+def _stick_acc(q1, dq0, dq1, ta0, ta1, p, sp, stuck, sdir):
+    """hardware._accel_and_hold: ``(ddq0, ddq1, hold0, hold1)``, hold nan for a slipping
+    joint; both slipping, :func:`_solve2` for the reference's ``np.linalg.solve``."""
+    m00, m01, m11 = _mass(q1, p)
+    n0, n1 = _bias(q1, dq0, dq1, p)
+    f0 = 0.0
+    f1 = 0.0
+    if not stuck[0]:
+        f0 = sdir[0] * _stribeck(abs(dq0), sp[0], sp[2], sp[4])
+    if not stuck[1]:
+        f1 = sdir[1] * _stribeck(abs(dq1), sp[1], sp[3], sp[4])
+    r0 = (ta0 - n0) - f0
+    r1 = (ta1 - n1) - f1
+    if stuck[0] and stuck[1]:
+        return 0.0, 0.0, r0, r1
+    if stuck[0]:
+        a1 = r1 / m11
+        return 0.0, a1, r0 - m01 * a1, np.nan
+    if stuck[1]:
+        a0 = r0 / m00
+        return a0, 0.0, np.nan, r1 - m01 * a0
+    a0, a1 = _solve2(m00, m01, m01, m11, r0, r1)
+    return a0, a1, np.nan, np.nan
+
+
+@njit(cache=True)
+def _stick_rk4(q0, q1, dq0, dq1, s, h, p, sp, stuck, sdir, dv, drive):
+    """hardware._rk4_stick: one RK4 step ``h`` from ``s`` into the sample, a stuck joint held."""
+    hq = 0.5 * h
+    ta0, ta1 = _drive_torque(dv, s, drive)
+    tb0, tb1 = _drive_torque(dv, s + hq, drive)
+    tc0, tc1 = _drive_torque(dv, s + h, drive)
+    k1v0, k1v1, _, _ = _stick_acc(q1, dq0, dq1, ta0, ta1, p, sp, stuck, sdir)
+    k2q0 = dq0 + hq * k1v0
+    k2q1 = dq1 + hq * k1v1
+    k2v0, k2v1, _, _ = _stick_acc(q1 + hq * dq1, k2q0, k2q1, tb0, tb1, p, sp, stuck, sdir)
+    k3q0 = dq0 + hq * k2v0
+    k3q1 = dq1 + hq * k2v1
+    k3v0, k3v1, _, _ = _stick_acc(q1 + hq * k2q1, k3q0, k3q1, tb0, tb1, p, sp, stuck, sdir)
+    k4q0 = dq0 + h * k3v0
+    k4q1 = dq1 + h * k3v1
+    k4v0, k4v1, _, _ = _stick_acc(q1 + h * k3q1, k4q0, k4q1, tc0, tc1, p, sp, stuck, sdir)
+    h6 = h / 6.0
+    nq0 = q0 + h6 * (((dq0 + 2.0 * k2q0) + 2.0 * k3q0) + k4q0)
+    nq1 = q1 + h6 * (((dq1 + 2.0 * k2q1) + 2.0 * k3q1) + k4q1)
+    nv0 = dq0 + h6 * (((k1v0 + 2.0 * k2v0) + 2.0 * k3v0) + k4v0)
+    nv1 = dq1 + h6 * (((k1v1 + 2.0 * k2v1) + 2.0 * k3v1) + k4v1)
+    if stuck[0]:
+        nq0, nv0 = q0, 0.0
+    if stuck[1]:
+        nq1, nv1 = q1, 0.0
+    return nq0, nq1, nv0, nv1
+
+
+@njit(cache=True)
+def _stick_update(q1, dq0, dq1, ta0, ta1, p, sp, stuck, sdir):
+    """hardware._update_stiction: release a stuck joint whose holding torque exceeds
+    ``f_s`` (towards the net torque), twice at most."""
+    for _ in range(2):
+        _, _, g0, g1 = _stick_acc(q1, dq0, dq1, ta0, ta1, p, sp, stuck, sdir)
+        changed = False
+        if stuck[0] and abs(g0) > sp[2]:
+            stuck[0] = False
+            sdir[0] = 1.0 if g0 > 0.0 else -1.0
+            changed = True
+        if stuck[1] and abs(g1) > sp[3]:
+            stuck[1] = False
+            sdir[1] = 1.0 if g1 > 0.0 else -1.0
+            changed = True
+        if not changed:
+            return
+
+
+@njit(cache=True, error_model="numpy")  # a secant over v1 = v0 gives inf / nan, as numpy
+def _stick_substep(q0, q1, dq0, dq1, s0, h, p, sp, stuck, sdir, dv, drive):
+    """hardware.stick_substep: one step ``h`` from ``s0`` with the velocity zero crossings
+    located by the secant, step by step as the reference. Returns ``(q0, q1, dq0, dq1)``."""
+    left = h
+    s = s0
+    nq0, nq1, nv0, nv1 = q0, q1, dq0, dq1
+    for _ in range(8):
+        ta0, ta1 = _drive_torque(dv, s, drive)
+        _stick_update(q1, dq0, dq1, ta0, ta1, p, sp, stuck, sdir)
+        nq0, nq1, nv0, nv1 = _stick_rk4(q0, q1, dq0, dq1, s, left, p, sp, stuck, sdir, dv, drive)
+        c0 = not stuck[0] and nv0 * sdir[0] < 0.0
+        c1 = not stuck[1] and nv1 * sdir[1] < 0.0
+        if not (c0 or c1):
+            return nq0, nq1, nv0, nv1
+        # the earliest crossing (min() keeps the first of equal fractions)
+        fr0 = dq0 / (dq0 - nv0) if c0 else 0.0
+        fr1 = dq1 / (dq1 - nv1) if c1 else 0.0
+        i = 0 if c0 else 1
+        fr = fr0 if c0 else fr1
+        if c0 and c1 and fr1 < fr0:
+            i = 1
+            fr = fr1
+        if 0.0 > fr:  # min(max(fr, 0.0), 1.0) with Python's max and min
+            fr = 0.0
+        if 1.0 < fr:
+            fr = 1.0
+        hc = left * fr
+        if hc > 0.0:
+            q0, q1, dq0, dq1 = _stick_rk4(q0, q1, dq0, dq1, s, hc, p, sp, stuck, sdir, dv, drive)
+        if i == 0:
+            dq0 = 0.0
+        else:
+            dq1 = 0.0
+        stuck[i] = True  # at rest: _stick_update releases it if it cannot hold
+        left -= hc  # as hardware.stick_substep: 0 only by rounding, then a step of length 0
+        s += hc
+    return nq0, nq1, nv0, nv1
+
+
+@njit(cache=True)
+def _rk4_rigid(q0, q1, dq0, dq1, ta0, ta1, tb0, tb1, tc0, tc1, p, h):
+    """One RK4 step of the rigid arm (sim._rk4): the torque ``ta``, ``tb``, ``tc`` at the
+    step's start, middle and end. Returns ``(q0, q1, dq0, dq1)``."""
+    hq = 0.5 * h
+    h6 = h / 6.0
+    k1v0, k1v1 = _fdyn(q0, q1, dq0, dq1, ta0, ta1, p)
+    k2q0 = dq0 + hq * k1v0
+    k2q1 = dq1 + hq * k1v1
+    k2v0, k2v1 = _fdyn(q0 + hq * dq0, q1 + hq * dq1, k2q0, k2q1, tb0, tb1, p)
+    k3q0 = dq0 + hq * k2v0
+    k3q1 = dq1 + hq * k2v1
+    k3v0, k3v1 = _fdyn(q0 + hq * k2q0, q1 + hq * k2q1, k3q0, k3q1, tb0, tb1, p)
+    k4q0 = dq0 + h * k3v0
+    k4q1 = dq1 + h * k3v1
+    k4v0, k4v1 = _fdyn(q0 + h * k3q0, q1 + h * k3q1, k4q0, k4q1, tc0, tc1, p)
+    nq0 = q0 + h6 * (((dq0 + 2.0 * k2q0) + 2.0 * k3q0) + k4q0)
+    nq1 = q1 + h6 * (((dq1 + 2.0 * k2q1) + 2.0 * k3q1) + k4q1)
+    ndq0 = dq0 + h6 * (((k1v0 + 2.0 * k2v0) + 2.0 * k3v0) + k4v0)
+    ndq1 = dq1 + h6 * (((k1v1 + 2.0 * k2v1) + 2.0 * k3v1) + k4v1)
+    return nq0, nq1, ndq0, ndq1
+
+
+# ----------------------------------------------------------------------------- state
+@njit(cache=True)
+def initial_state(tr):
+    """The trial's state groups at k = 0: the plant at the reference's start (springs
+    relaxed, drive torque zero, stick state as hardware.initial_stick_state), the delay
+    lines full of the initial state / of zeros, the estimator as if it had been running."""
+    ref, obs, ts = tr.ref, tr.obs, tr.timing.ts
+    q, dq = ref.q0.copy(), ref.dq0.copy()
+    stuck = np.zeros(2, dtype=np.bool_)
+    sdir = np.zeros(2)
+    for i in range(2):
+        stuck[i] = dq[i] == 0.0
+        sdir[i] = _sign(dq[i])
+    dv = np.empty(8)
+    dv[4], dv[5] = tr.drive.wc[0], tr.drive.wc[1]
+    dv[6], dv[7] = tr.drive.rate[0], tr.drive.rate[1]
+    sp = np.empty(5)
+    sp[4] = tr.stick.stribeck_velocity
+    arm = ArmState(q, dq, q.copy(), dq.copy(), np.zeros(2), stuck, sdir, sp, dv)
+    line = np.empty((tr.sense.delay, 4))
+    for j in range(tr.sense.delay):
+        line[j, 0], line[j, 1], line[j, 2], line[j, 3] = q[0], q[1], dq[0], dq[1]
+    vq = np.empty(2)
+    vq[0], vq[1] = q[0] - ts * dq[0], q[1] - ts * dq[1]
+    zero = np.zeros(1, dtype=np.int64)
+    sen = SenseState(line, zero.copy(), q.copy(), dq.copy(), zero.copy(), vq, dq.copy(), zero + 1)
+    if obs.kind == OBS_GRNN:
+        na, nb = obs.cen.shape[0], obs.chi_cen.shape[0]
+    elif obs.kind == OBS_MLP:
+        na = nb = obs.w1.shape[0]
+    else:
+        na = nb = 0
+    ctl = ControlState(
+        np.zeros((na, 2)), np.zeros((nb, 2, 2)), obs.w1.copy(), obs.c.copy(), np.empty(4),
+        np.empty(2), np.empty(na), np.empty(nb), np.empty(na), np.zeros(2), np.zeros(2),
+        np.zeros((tr.cmd.delay, 2)), zero.copy(), zero.copy(),
+    )  # fmt: skip
+    return arm, sen, ctl
+
+
+# ----------------------------------------------------------------------------- 0-1 sense
+@njit(cache=True)
+def sense(arm, sg, ss):
+    """The state that reaches the controller at this sample: the link (or an elastic
+    joint's motor) as sensed ``Sensing.delay`` samples ago (hardware.DelayLine)."""
+    if sg.at_motor:  # the encoder reads the motor
+        s0, s1, s2, s3 = arm.th[0], arm.th[1], arm.dth[0], arm.dth[1]
+    else:
+        s0, s1, s2, s3 = arm.q[0], arm.q[1], arm.dq[0], arm.dq[1]
+    if sg.delay > 0:
+        i = ss.at[0]
+        ln = ss.line
+        o0, o1, o2, o3 = ln[i, 0], ln[i, 1], ln[i, 2], ln[i, 3]
+        ln[i, 0], ln[i, 1], ln[i, 2], ln[i, 3] = s0, s1, s2, s3
+        ss.at[0] = (i + 1) % sg.delay
+        s0, s1, s2, s3 = o0, o1, o2, o3
+    return s0, s1, s2, s3
+
+
+@njit(cache=True)
+def _quantise(x, step):
+    return np.rint(x / step) * step if step > 0.0 else x
+
+
+@njit(cache=True)
+def measure(s0, s1, s2, s3, sg, ss, stale, ts):
+    """The measurement the controller holds (``ss.qm``, ``ss.dqm``): the sensed state with
+    noise and quantisation, the velocity from the received angles if so configured; a
+    stale-measurement fault keeps the last one received."""
+    if stale:
+        if sg.difference:  # no angle received at this sample
+            ss.gap[0] += 1
+        return
+    qm0, qm1, dqm0, dqm1 = s0, s1, s2, s3
+    if sg.noisy:
+        n = ss.taken[0]
+        qm0 = qm0 + sg.q_std * sg.noise[n, 0]
+        qm1 = qm1 + sg.q_std * sg.noise[n, 1]
+        dqm0 = dqm0 + sg.dq_std * sg.noise[n, 2]
+        dqm1 = dqm1 + sg.dq_std * sg.noise[n, 3]
+    ss.taken[0] += 1
+    qm0, qm1 = _quantise(qm0, sg.q_step), _quantise(qm1, sg.q_step)
+    dqm0, dqm1 = _quantise(dqm0, sg.dq_step), _quantise(dqm1, sg.dq_step)
+    if sg.difference:  # the filtered backward difference over the gap since the last angle
+        x0 = (qm0 - ss.vq[0]) / (ss.gap[0] * ts)
+        x1 = (qm1 - ss.vq[1]) / (ss.gap[0] * ts)
+        ss.vy[0] = ss.vy[0] + sg.beta * (x0 - ss.vy[0])
+        ss.vy[1] = ss.vy[1] + sg.beta * (x1 - ss.vy[1])
+        ss.vq[0], ss.vq[1] = qm0, qm1
+        ss.gap[0] = 1
+        dqm0, dqm1 = ss.vy[0], ss.vy[1]
+    ss.qm[0], ss.qm[1], ss.dqm[0], ss.dqm[1] = qm0, qm1, dqm0, dqm1
+
+
+# ----------------------------------------------------------------------------- 2-3 control
+@njit(cache=True)
+def features(obs, qm, dqm, cs):
+    """The observer's features of the measured state into ``cs.psi``, ``cs.chi`` (eq. 19
+    for the GRNN, the scaled tanh layer for the MLP); ``cs.x`` keeps the scaled input."""
+    x = cs.x
+    if obs.kind == OBS_NONE:
+        return
+    x[0] = (qm[0] - obs.in_off[0]) / obs.in_scale[0]
+    x[1] = (qm[1] - obs.in_off[1]) / obs.in_scale[1]
+    x[2] = (dqm[0] - obs.in_off[2]) / obs.in_scale[2]
+    x[3] = (dqm[1] - obs.in_off[3]) / obs.in_scale[3]
+    if obs.kind == OBS_GRNN:
+        cs.xc[0] = (qm[0] - obs.chi_off[0]) / obs.chi_scale[0]
+        cs.xc[1] = (qm[1] - obs.chi_off[1]) / obs.chi_scale[1]
+        _norm_gauss(x, obs.cen, obs.spread, cs.psi)
+        _norm_gauss(cs.xc, obs.chi_cen, obs.spread, cs.chi)
+    elif obs.kind == OBS_MLP:
+        w1, cb = cs.w1, cs.cb
+        for j in range(w1.shape[0]):
+            pre = w1[j, 0] * x[0] + w1[j, 1] * x[1] + w1[j, 2] * x[2] + w1[j, 3] * x[3]
+            cs.psi[j] = math.tanh(pre + cb[j]) * obs.feature_scale
+            cs.chi[j] = cs.psi[j]
+
+
+@njit(cache=True)
+def terms(obs, cs):
+    """The observer's ``delta^ = a + B u``: ``(a0, a1, b00, b01, b10, b11)``."""
+    wa, wb, psi, chi = cs.wa, cs.wb, cs.psi, cs.chi
+    a0 = a1 = b00 = b01 = b10 = b11 = 0.0
+    for j in range(wa.shape[0]):
+        a0 += wa[j, 0] * psi[j]
+        a1 += wa[j, 1] * psi[j]
+    for j in range(wb.shape[0]):
+        c = chi[j]
+        b00 += c * wb[j, 0, 0]
+        b01 += c * wb[j, 0, 1]
+        b10 += c * wb[j, 1, 0]
+        b11 += c * wb[j, 1, 1]
+    if obs.diagonal and obs.kind == OBS_GRNN:
+        b01 = 0.0
+        b10 = 0.0
+    return a0, a1, b00, b01, b10, b11
+
+
+@njit(cache=True)
+def close_loop(law, m00, m01, m11, v0, v1, a0, a1, b00, b01, b10, b11, cs):
+    """The algebraic loop ``u = v - M delta^(u)``: solved for ``u`` (loop solve, unless
+    ill-conditioned), else ``delta^`` with the previous ``u``. Returns ``(u0, u1, dh0, dh1)``."""
+    if law.solve:
+        k00 = 1.0 + (m00 * b00 + m01 * b10)
+        k01 = 0.0 + (m00 * b01 + m01 * b11)
+        k10 = 0.0 + (m01 * b00 + m11 * b10)
+        k11 = 1.0 + (m01 * b01 + m11 * b11)
+        det = k00 * k11 - k01 * k10
+        if abs(det) >= law.det_min:
+            rh0 = v0 - (m00 * a0 + m01 * a1)
+            rh1 = v1 - (m01 * a0 + m11 * a1)
+            u0 = (k11 * rh0 - k01 * rh1) / det
+            u1 = (-k10 * rh0 + k00 * rh1) / det
+            return u0, u1, a0 + (b00 * u0 + b01 * u1), a1 + (b10 * u0 + b11 * u1)
+        cs.fallbacks[0] += 1
+    up0, up1 = cs.u_prev[0], cs.u_prev[1]
+    dh0 = a0 + (b00 * up0 + b01 * up1)
+    dh1 = a1 + (b10 * up0 + b11 * up1)
+    return v0 - (m00 * dh0 + m01 * dh1), v1 - (m01 * dh0 + m11 * dh1), dh0, dh1
+
+
+@njit(cache=True)
+def control(k, ref, law, obs, ss, cs, sat):
+    """Errors (eqs. 5-6), the law (eq. 13) on the nominal model, the observer's estimate
+    and the loop. Returns ``(e0, e1, r0, r1, u0, u1, dh0, dh1)``, ``u`` unclipped."""
+    qm, dqm = ss.qm, ss.dqm
+    e0 = qm[0] - ref.q[k, 0]
+    e1 = qm[1] - ref.q[k, 1]
+    de0 = dqm[0] - ref.dq[k, 0]
+    de1 = dqm[1] - ref.dq[k, 1]
+    al, xi, b1, b2 = law.alpha, law.xi, law.b1, law.b2
+    r0 = de0 + al[0] * e0
+    r1 = de1 + al[1] * e1
+    acc0 = ref.ddq[k, 0] - b1 * sat(b2 * r0) - xi[0] * _sign(r0)
+    acc1 = ref.ddq[k, 1] - b1 * sat(b2 * r1) - xi[1] * _sign(r1)
+    if law.textbook:
+        acc0 = acc0 - al[0] * de0
+        acc1 = acc1 - al[1] * de1
+    m00, m01, m11 = _mass(qm[1], law.model)
+    n0, n1 = _bias(qm[1], dqm[0], dqm[1], law.model)
+    v0 = n0 + (m00 * acc0 + m01 * acc1)
+    v1 = n1 + (m01 * acc0 + m11 * acc1)
+    features(obs, qm, dqm, cs)
+    a0, a1, b00, b01, b10, b11 = terms(obs, cs)
+    u0, u1, dh0, dh1 = close_loop(law, m00, m01, m11, v0, v1, a0, a1, b00, b01, b10, b11, cs)
+    return e0, e1, r0, r1, u0, u1, dh0, dh1
+
+
+# ----------------------------------------------------------------------------- 3 adapt
+@njit(cache=True)
+def _mlp_error(cs, s0, s1, u0, u1):
+    """The MLP's output error backpropagated to each hidden unit, into ``cs.dh``
+    (with the weights before this sample's update)."""
+    wa, wb = cs.wa, cs.wb
+    for j in range(wa.shape[0]):
+        cs.dh[j] = (wa[j, 0] * s0 + wa[j, 1] * s1) + (
+            wb[j, 0, 0] * s0 * u0
+            + wb[j, 0, 1] * s0 * u1
+            + wb[j, 1, 0] * s1 * u0
+            + wb[j, 1, 1] * s1 * u1
+        )
+
+
+@njit(cache=True)
+def _leak(ad, s0, s1):
+    """The robust leakage of W_MN and W_M at this sample: ``(leak_a, leak_b)``."""
+    if ad.robust == R_SIGMA:
+        return ad.g3 * ad.sigma, ad.g4 * ad.sigma
+    if ad.robust == R_EMOD:
+        ns = math.sqrt(s0 * s0 + s1 * s1)
+        return ad.g3 * ad.nu * ns, ad.g4 * ad.nu * ns
+    return 0.0, 0.0
+
+
+@njit(cache=True)
+def _step_weights(ad, offdiag, s0, s1, u0, u1, cs):
+    """W_MN += g3 psi s^T, W_M += g4 chi s u^T (eqs. 29-30), with the robust leakage."""
+    wa, wb, psi, chi = cs.wa, cs.wb, cs.psi, cs.chi
+    g3, g4 = ad.g3, ad.g4
+    leak_a, leak_b = _leak(ad, s0, s1)
+    leaky = ad.robust == R_SIGMA or ad.robust == R_EMOD
+    for j in range(wa.shape[0]):
+        st0 = g3 * (psi[j] * s0)
+        st1 = g3 * (psi[j] * s1)
+        if leaky:
+            wa[j, 0] += st0 - leak_a * wa[j, 0]
+            wa[j, 1] += st1 - leak_a * wa[j, 1]
+        else:
+            wa[j, 0] += st0
+            wa[j, 1] += st1
+    for j in range(wb.shape[0]):
+        c = chi[j]
+        st00 = g4 * (c * s0 * u0)
+        st11 = g4 * (c * s1 * u1)
+        st01 = g4 * (c * s0 * u1) if offdiag else 0.0
+        st10 = g4 * (c * s1 * u0) if offdiag else 0.0
+        if leaky:
+            wb[j, 0, 0] += st00 - leak_b * wb[j, 0, 0]
+            wb[j, 0, 1] += st01 - leak_b * wb[j, 0, 1]
+            wb[j, 1, 0] += st10 - leak_b * wb[j, 1, 0]
+            wb[j, 1, 1] += st11 - leak_b * wb[j, 1, 1]
+        else:
+            wb[j, 0, 0] += st00
+            wb[j, 0, 1] += st01
+            wb[j, 1, 0] += st10
+            wb[j, 1, 1] += st11
+
+
+@njit(cache=True)
+def _step_hidden(ad, obs, cs):
+    """The MLP's hidden layer: plain backpropagation of ``cs.dh`` through the tanh."""
+    fs = obs.feature_scale
+    for j in range(cs.w1.shape[0]):
+        th = cs.psi[j] / fs  # the unscaled tanh, as the reference recovers it
+        g = ad.gh * cs.dh[j] * fs * (1.0 - th * th)
+        for i in range(4):
+            cs.w1[j, i] += g * cs.x[i]
+        cs.cb[j] += g
+
+
+@njit(cache=True)
+def adapt(r0, r1, u0, u1, b2, ad, obs, cs, asat):
+    """The weight laws (eqs. 29-30, forward Euler) with the unclipped ``u`` and the robust
+    modification of config.RobustAdaptation (controllers.adapt)."""
+    s0 = asat(b2 * r0)
+    s1 = asat(b2 * r1)
+    if ad.robust == R_DEADZONE and abs(r0) < ad.d0 and abs(r1) < ad.d0:
+        return
+    mlp = obs.kind == OBS_MLP
+    if mlp:
+        _mlp_error(cs, s0, s1, u0, u1)
+    _step_weights(ad, not (obs.diagonal and obs.kind == OBS_GRNN), s0, s1, u0, u1, cs)
+    if ad.robust == R_PROJECTION:
+        _project(cs.wa.reshape(cs.wa.size), ad.bound)
+        _project(cs.wb.reshape(cs.wb.size), ad.bound)
+    if mlp and obs.hidden_gain > 0.0:
+        _step_hidden(ad, obs, cs)
+
+
+# ----------------------------------------------------------------------------- command, record
+@njit(cache=True)
+def _clip(u, u_max):
+    if u > u_max:
+        return u_max
+    if u < -u_max:
+        return -u_max
+    return u
+
+
+@njit(cache=True)
+def command(u0, u1, cmd, lost, cs):
+    """The command sent at this sample: ``u_max`` applied, a lost command replaced by the
+    last one sent (the drive keeps it). Remembers the unclipped ``u`` for the loop."""
+    cs.u_prev[0], cs.u_prev[1] = u0, u1
+    if cmd.clip:
+        u0, u1 = _clip(u0, cmd.u_max), _clip(u1, cmd.u_max)
+    if lost:
+        u0, u1 = cs.u_held[0], cs.u_held[1]
+    cs.u_held[0], cs.u_held[1] = u0, u1
+    return u0, u1
+
+
+@njit(cache=True)
+def delay_command(u0, u1, cmd, cs):
+    """The command that reaches the drive: the one sent ``Command.delay`` samples ago."""
+    if cmd.delay == 0:
+        return u0, u1
+    i = cs.at[0]
+    a0, a1 = cs.line[i, 0], cs.line[i, 1]
+    cs.line[i, 0], cs.line[i, 1] = u0, u1
+    cs.at[0] = (i + 1) % cmd.delay
+    return a0, a1
+
+
+@njit(cache=True)
+def record(ser, k, arm, e0, e1, r0, r1, u0, u1, dh0, dh1, cs):
+    """Row ``k`` of the series (:data:`KERNEL_COLUMNS`): the true state, errors, command,
+    estimate and the two weight norms."""
+    na2 = 0.0
+    for j in range(cs.wa.shape[0]):
+        na2 += cs.wa[j, 0] * cs.wa[j, 0] + cs.wa[j, 1] * cs.wa[j, 1]
+    nb2 = 0.0
+    wb = cs.wb
+    for j in range(wb.shape[0]):
+        for i in range(2):
+            nb2 += wb[j, i, 0] * wb[j, i, 0] + wb[j, i, 1] * wb[j, i, 1]
+    row = ser[k]
+    row[0], row[1], row[2], row[3] = arm.q[0], arm.q[1], arm.dq[0], arm.dq[1]
+    row[4], row[5], row[6], row[7] = e0, e1, r0, r1
+    row[8], row[9], row[10], row[11] = u0, u1, dh0, dh1
+    row[12] = math.sqrt(na2)
+    row[13] = math.sqrt(nb2)
+
+
+@njit(cache=True)
+def _finite(a, b):
+    return math.isfinite(a) and math.isfinite(b)
+
+
+@njit(cache=True)
+def sample_check(row, lim, sg, ss):
+    """The divergence test at t_k (sim._at_sample): ``(code, value)``, OK if all pass."""
+    if not _finite(row[8], row[9]):
+        return NONFINITE_U, 0.0
+    v = _outside(row[4], row[5], lim.e_max)
+    if v != -1.0:
+        return E_RANGE, v
+    v = _outside(row[12], row[13], lim.w_max)
+    if v != -1.0:
+        return W_RANGE, v
+    if sg.difference and not (_finite(ss.vy[0], ss.vy[1]) and _finite(ss.vq[0], ss.vq[1])):
+        return NONFINITE_VEL, v
+    return OK, v
+
+
+# ----------------------------------------------------------------------------- 5 plant
+@njit(cache=True)
+def _drive_torques(tau, u0, u1, s0, h, drv):
+    """The drive's torque at a step's start, middle and end (sim.rk4_drive): six values."""
+    hq = 0.5 * h
+    wc, rt = drv.wc, drv.rate
+    ta0 = _lag_torque(tau[0], u0, s0, wc[0], rt[0])
+    ta1 = _lag_torque(tau[1], u1, s0, wc[1], rt[1])
+    tb0 = _lag_torque(tau[0], u0, s0 + hq, wc[0], rt[0])
+    tb1 = _lag_torque(tau[1], u1, s0 + hq, wc[1], rt[1])
+    tc0 = _lag_torque(tau[0], u0, s0 + h, wc[0], rt[0])
+    tc1 = _lag_torque(tau[1], u1, s0 + h, wc[1], rt[1])
+    return ta0, ta1, tb0, tb1, tc0, tc1
+
+
+@njit(cache=True)
+def _rk4_elastic(arm, ta0, ta1, tb0, tb1, tc0, tc1, p, el, h):
+    """One RK4 step of the two-mass arm in place (hardware.rk4_elastic, the 8 states in
+    the same order)."""
+    hq = 0.5 * h
+    h6 = h / 6.0
+    q0, q1, dq0, dq1 = arm.q[0], arm.q[1], arm.dq[0], arm.dq[1]
+    th0, th1, dth0, dth1 = arm.th[0], arm.th[1], arm.dth[0], arm.dth[1]
+    ek, ed, jm = el.k, el.d, el.jm
+    a10, a11, b10, b11 = _erhs(q0, q1, dq0, dq1, th0, th1, dth0, dth1, ta0, ta1, p, ek, ed, jm)
+    k2q0 = dq0 + hq * a10
+    k2q1 = dq1 + hq * a11
+    k2t0 = dth0 + hq * b10
+    k2t1 = dth1 + hq * b11
+    a20, a21, b20, b21 = _erhs(
+        q0 + hq * dq0, q1 + hq * dq1, k2q0, k2q1,
+        th0 + hq * dth0, th1 + hq * dth1, k2t0, k2t1, tb0, tb1, p, ek, ed, jm,
+    )  # fmt: skip
+    k3q0 = dq0 + hq * a20
+    k3q1 = dq1 + hq * a21
+    k3t0 = dth0 + hq * b20
+    k3t1 = dth1 + hq * b21
+    a30, a31, b30, b31 = _erhs(
+        q0 + hq * k2q0, q1 + hq * k2q1, k3q0, k3q1,
+        th0 + hq * k2t0, th1 + hq * k2t1, k3t0, k3t1, tb0, tb1, p, ek, ed, jm,
+    )  # fmt: skip
+    k4q0 = dq0 + h * a30
+    k4q1 = dq1 + h * a31
+    k4t0 = dth0 + h * b30
+    k4t1 = dth1 + h * b31
+    a40, a41, b40, b41 = _erhs(
+        q0 + h * k3q0, q1 + h * k3q1, k4q0, k4q1,
+        th0 + h * k3t0, th1 + h * k3t1, k4t0, k4t1, tc0, tc1, p, ek, ed, jm,
+    )  # fmt: skip
+    arm.q[0] = q0 + h6 * (((dq0 + 2.0 * k2q0) + 2.0 * k3q0) + k4q0)
+    arm.q[1] = q1 + h6 * (((dq1 + 2.0 * k2q1) + 2.0 * k3q1) + k4q1)
+    arm.dq[0] = dq0 + h6 * (((a10 + 2.0 * a20) + 2.0 * a30) + a40)
+    arm.dq[1] = dq1 + h6 * (((a11 + 2.0 * a21) + 2.0 * a31) + a41)
+    arm.th[0] = th0 + h6 * (((dth0 + 2.0 * k2t0) + 2.0 * k3t0) + k4t0)
+    arm.th[1] = th1 + h6 * (((dth1 + 2.0 * k2t1) + 2.0 * k3t1) + k4t1)
+    arm.dth[0] = dth0 + h6 * (((b10 + 2.0 * b20) + 2.0 * b30) + b40)
+    arm.dth[1] = dth1 + h6 * (((b11 + 2.0 * b21) + 2.0 * b31) + b41)
+
+
+@njit(cache=True)
+def advance_smooth(u0, u1, row, tr, arm):
+    """Rigid or elastic joints over one sample: ``Timing.sub`` RK4 steps, the torque the
+    drive's at each stage's time (sim.rk4_drive / hardware.rk4_elastic)."""
+    h, p, drv = tr.timing.h, tr.plant.rows[row], tr.drive
+    elastic = tr.plant.kind == PLANT_ELASTIC
+    ta0, ta1, tb0, tb1, tc0, tc1 = u0, u1, u0, u1, u0, u1  # torque at s0, s0 + h/2, s0 + h
+    for i in range(tr.timing.sub):
+        if drv.on:
+            ta0, ta1, tb0, tb1, tc0, tc1 = _drive_torques(arm.tau, u0, u1, i * h, h, drv)
+        if elastic:
+            _rk4_elastic(arm, ta0, ta1, tb0, tb1, tc0, tc1, p, tr.elastic, h)
+            continue
+        q0, q1, dq0, dq1 = _rk4_rigid(
+            arm.q[0], arm.q[1], arm.dq[0], arm.dq[1], ta0, ta1, tb0, tb1, tc0, tc1, p, h
+        )
+        arm.q[0], arm.q[1], arm.dq[0], arm.dq[1] = q0, q1, dq0, dq1
+
+
+@njit(cache=True)
+def advance_stick(u0, u1, row, tr, arm):
+    """Stick-slip joints over one sample (sim._TruePlant.advance, kind "stick"): the
+    friction levels of the current plant row (hardware.stick_params), then the substeps."""
+    p, st = tr.plant.rows[row], tr.stick
+    sp, dv = arm.sp, arm.dv
+    sp[0], sp[1] = p[8], p[9]
+    sp[2], sp[3] = p[8] * st.static_scale, p[9] * st.static_scale
+    dv[0], dv[1], dv[2], dv[3] = arm.tau[0], arm.tau[1], u0, u1
+    h = tr.timing.h
+    q0, q1, dq0, dq1 = arm.q[0], arm.q[1], arm.dq[0], arm.dq[1]
+    for i in range(tr.timing.sub):
+        q0, q1, dq0, dq1 = _stick_substep(
+            q0, q1, dq0, dq1, i * h, h, st.smooth[row], sp, arm.stuck, arm.sdir, dv, tr.drive.on
+        )
+    arm.q[0], arm.q[1], arm.dq[0], arm.dq[1] = q0, q1, dq0, dq1
+
+
+@njit(cache=True)
+def advance_mujoco(u0, u1, row, tr, arm, mjstep):
+    """MuJoCo's ``mj_step`` ``Timing.sub`` times on the model of the current row (the one
+    with MujocoArm.set_params applied), as MujocoArm.step(u, sub)."""
+    mj = tr.mujoco
+    mj.ctrl[0] = u0
+    mj.ctrl[1] = u1
+    maddr = mj.addr[row]
+    for _ in range(tr.timing.sub):
+        mjstep(maddr, mj.addr[2])
+    arm.q[0], arm.q[1] = mj.qpos[0], mj.qpos[1]
+    arm.dq[0], arm.dq[1] = mj.qvel[0], mj.qvel[1]
+
+
+@njit(cache=True)
+def advance(k, u0, u1, tr, arm, mjstep):
+    """The true plant over one sample with ``u`` held (zero-order hold), as
+    sim._TruePlant.advance: the plant row of the payload change, the plant kind, then the
+    drive's torque at the end of the sample (Drive.end_sample)."""
+    row = 0 if tr.ref.t[k] < tr.plant.t_change else 1
+    kind = tr.plant.kind
+    if kind == PLANT_MUJOCO:
+        advance_mujoco(u0, u1, row, tr, arm, mjstep)
+    elif kind == PLANT_STICK:
+        advance_stick(u0, u1, row, tr, arm)
+    else:
+        advance_smooth(u0, u1, row, tr, arm)
+    drv = tr.drive
+    if drv.on:
+        ts = tr.timing.ts
+        arm.tau[0] = _lag_torque(arm.tau[0], u0, ts, drv.wc[0], drv.rate[0])
+        arm.tau[1] = _lag_torque(arm.tau[1], u1, ts, drv.wc[1], drv.rate[1])
+
+
+@njit(cache=True)
+def plant_check(tr, arm):
+    """The divergence test at t_{k+1} (sim._TruePlant.runaway): every state of the plant.
+    ``(code, value)``, OK if all pass."""
+    kind, lim = tr.plant.kind, tr.limits
+    if kind == PLANT_MUJOCO:
+        bad = tr.mujoco.bad
+        for i in range(bad.shape[0]):
+            if bad[i] > 0:
+                return MUJOCO_RESET, -1.0
+    q, dq, th, dth, tau = arm.q, arm.dq, arm.th, arm.dth, arm.tau
+    if not (_finite(q[0], q[1]) and _finite(dq[0], dq[1])):
+        return NONFINITE_STATE, -1.0
+    elastic = kind == PLANT_ELASTIC
+    if elastic and not (_finite(th[0], th[1]) and _finite(dth[0], dth[1])):
+        return NONFINITE_MOTOR, -1.0
+    if tr.drive.on and not _finite(tau[0], tau[1]):
+        return NONFINITE_DRIVE, -1.0
+    v = _outside(dq[0], dq[1], lim.dq_max)
+    if v != -1.0:
+        return DQ_MAX, v
+    if elastic:
+        v = _outside(dth[0], dth[1], lim.dq_max)
+        if v != -1.0:
+            return MOTOR_DQ_MAX, v
+        v = _outside(th[0] - q[0], th[1] - q[1], lim.e_max)
+        if v != -1.0:
+            return TWIST, v
+    return OK, v
+
+
+# ----------------------------------------------------------------------------- the loop
+@njit(cache=True)
+def run_trial(tr, sat, asat, mjstep, ser):
+    """One trial (a :class:`~scararepro.core.kernel_groups.Trial`): the stages of
+    sim.simulate in its order, one row of ``ser`` (:data:`KERNEL_COLUMNS`) per sample.
+
+    ``sat`` and ``asat`` are the saturations of the law and of the adaptation signal,
+    compiled first-class functions ``float64(float64)`` (engine.compiled_saturation);
+    ``mjstep`` is MuJoCo's C ``mj_step`` as a first-class function ``void(intp, intp)``
+    (engine.mujoco_step), or a no-op never called when the plant is not MuJoCo.
+
+    Returns ``(code, last, fallbacks, value)``: ``last`` samples were recorded; ``code``
+    is a :mod:`~scararepro.core.scenario` status code and ``value`` the offending value.
+    """
+    arm, ss, cs = initial_state(tr)
+    mask, kk = tr.faults.mask, tr.timing.k
+    code, last, value = OK, kk + 1, 0.0
+    for k in range(kk + 1):
+        faulty = mask.shape[0] > 0 and mask[k] != 0
+        s0, s1, s2, s3 = sense(arm, tr.sense, ss)
+        measure(s0, s1, s2, s3, tr.sense, ss, faulty and tr.faults.stale, tr.timing.ts)
+        e0, e1, r0, r1, u0, u1, dh0, dh1 = control(k, tr.ref, tr.law, tr.obs, ss, cs, sat)
+        adapt(r0, r1, u0, u1, tr.law.b2, tr.adapt, tr.obs, cs, asat)
+        u0, u1 = command(u0, u1, tr.cmd, faulty and not tr.faults.stale, cs)
+        record(ser, k, arm, e0, e1, r0, r1, u0, u1, dh0, dh1, cs)
+        code, value = sample_check(ser[k], tr.limits, tr.sense, ss)
+        if code != OK or k == kk:
+            last = k + 1
+            break
+        u0, u1 = delay_command(u0, u1, tr.cmd, cs)
+        advance(k, u0, u1, tr, arm, mjstep)
+        code, value = plant_check(tr, arm)
+        if code != OK:
+            last = k + 1
+            break
+    return code, last, cs.fallbacks[0], value
