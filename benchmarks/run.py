@@ -199,11 +199,11 @@ def write_c_input(path: Path, pr) -> None:
     ip = np.array([int(f(pr)) for _, f in C_INTS], dtype=np.int64)
     arm = np.vstack([tr.law.model, tr.plant.rows])  # the model, the plant before, after
     with open(path, "wb") as f:
-        hdr = [len(fp), len(ip), tr.timing.k, len(tr.obs.cen), len(tr.obs.chi_cen)]
+        hdr = [len(fp), len(ip), tr.timing.k, len(tr.net.cen), len(tr.net.chi_cen)]
         f.write(np.asarray(hdr, dtype=np.int64).tobytes())
         f.write(np.ascontiguousarray(fp, dtype=np.float64).tobytes())
         f.write(ip.tobytes())
-        for a in (arm, tr.ref.t, tr.ref.q, tr.ref.dq, tr.ref.ddq, tr.obs.cen, tr.obs.chi_cen):
+        for a in (arm, tr.ref.t, tr.ref.q, tr.ref.dq, tr.ref.ddq, tr.net.cen, tr.net.chi_cen):
             f.write(np.ascontiguousarray(a, dtype=np.float64).tobytes())
 
 

@@ -364,7 +364,7 @@ def _no_mujoco() -> _MujocoPlant:
     return _MujocoPlant(no_mujoco_step(), group)
 
 
-def _mujoco_plant(cfg: TrialConfig, q0: np.ndarray, dq0: np.ndarray) -> _MujocoPlant:
+def _mujoco_plant(cfg: TrialConfig, q0: tuple, dq0: tuple) -> _MujocoPlant:
     """The MuJoCo arm of ``cfg`` (:func:`scenario.mujoco_arm`, as ``sim._TruePlant``), at
     ``(q0, dq0)``, and the model after the payload change (:meth:`MujocoArm.model_for`)."""
     from scararepro.core.scenario import mujoco_arm, mujoco_params
@@ -381,13 +381,13 @@ def _mujoco_plant(cfg: TrialConfig, q0: np.ndarray, dq0: np.ndarray) -> _MujocoP
     return _MujocoPlant(mujoco_step(), group, (mj, after))
 
 
-def _vec(x: Any, n: int = 2) -> np.ndarray:
-    """A float64 array of ``n`` (a scalar broadcast), contiguous, for a group's field."""
-    return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=np.float64), (n,)))
+def _vec(x: Any, n: int = 2) -> Any:
+    """``n`` floats (a scalar broadcast), for a group's small vector field."""
+    return tuple(float(v) for v in np.broadcast_to(np.asarray(x, dtype=np.float64), (n,)))
 
 
-def _arm_row(p) -> np.ndarray:
-    return np.array([float(getattr(p, f)) for f in ARM_FIELDS])
+def _arm_row(p) -> kg.ArmRow:
+    return kg.ArmRow(*(float(getattr(p, f)) for f in ARM_FIELDS))
 
 
 def _plant_kind(cfg: TrialConfig) -> int:
@@ -409,27 +409,29 @@ def _law(cfg: TrialConfig, smc: ctl.SMC, v: Variants) -> kg.Law:
     )  # fmt: skip
 
 
-def _observer(code: int, obs) -> kg.Observer:
-    """The observer's structure as the kernel's group (``OBS_*``)."""
-    z2, z4 = np.zeros(2), np.zeros(4)
+def _observer(code: int, obs) -> tuple[kg.Observer, kg.Network]:
+    """The observer's structure as the kernel's groups (``OBS_*``)."""
+    z2, z4 = _vec(0.0), _vec(0.0, 4)
 
     def arr(x) -> np.ndarray:
         return np.ascontiguousarray(x, dtype=np.float64)
 
     if code == OBS_NONE:
-        return kg.Observer(code, False, 0.0, z4, z4, z2, z2, _EMPTY4, _EMPTY2, _EMPTY4, _EMPTY1,
-                           0.0, 0.0)  # fmt: skip
+        return (
+            kg.Observer(code, False, 0.0, z4, z4, z2, z2, 0.0, 0.0),
+            kg.Network(_EMPTY4, _EMPTY2, _EMPTY4, _EMPTY1),
+        )
     if code == OBS_GRNN:
+        diagonal = obs.cfg.input_coupling == "diagonal"
         return kg.Observer(
-            code, obs.cfg.input_coupling == "diagonal", float(obs.cfg.spread), _vec(obs.origin, 4),
-            _vec(obs.scale, 4), _vec(obs.chi_origin), _vec(obs.chi_scale), arr(obs.centres),
-            arr(obs.chi_centres), _EMPTY4, _EMPTY1, 0.0, 0.0,
-        )  # fmt: skip
+            code, diagonal, float(obs.cfg.spread), _vec(obs.origin, 4), _vec(obs.scale, 4),
+            _vec(obs.chi_origin), _vec(obs.chi_scale), 0.0, 0.0,
+        ), kg.Network(arr(obs.centres), arr(obs.chi_centres), _EMPTY4, _EMPTY1)  # fmt: skip
     if code == OBS_MLP:
         return kg.Observer(
-            code, False, 0.0, _vec(obs.mid, 4), _vec(obs.half, 4), z2, z2, _EMPTY4, _EMPTY2,
-            arr(obs.w1), arr(obs.c), float(obs.feature_scale), float(obs.cfg.hidden_gain),
-        )  # fmt: skip
+            code, False, 0.0, _vec(obs.mid, 4), _vec(obs.half, 4), z2, z2,
+            float(obs.feature_scale), float(obs.cfg.hidden_gain),
+        ), kg.Network(_EMPTY4, _EMPTY2, arr(obs.w1), arr(obs.c))  # fmt: skip
     raise EngineUnsupported(f"observer engine code {code} is not a branch of the kernel")
 
 
@@ -468,7 +470,7 @@ def _plant_groups(cfg: TrialConfig, kind: int) -> tuple:
     pay = pc.payload
     before = plant_params(cfg, pay.mass)
     after = plant_params(cfg, pay.change.mass) if pay.change is not None else before
-    rows = np.array([_arm_row(before), _arm_row(after)])
+    rows = (_arm_row(before), _arm_row(after))
     t_change = float(pay.change.time) if pay.change is not None else np.inf
     # on MuJoCo the drive's lag is its filter actuator and the drive itself ideal (as sim)
     drv = hw.make_drive(type(pc.actuator)() if kind == PLANT_MUJOCO else pc.actuator)
@@ -476,8 +478,7 @@ def _plant_groups(cfg: TrialConfig, kind: int) -> tuple:
     elastic = kg.Elastic(z2, z2, z2)
     if kind == PLANT_ELASTIC:
         elastic = kg.Elastic(_vec(el.stiffness), _vec(el.damping), _vec(el.motor_inertia))
-    smooth = rows.copy()  # hardware._smooth: the rows without their dry friction
-    smooth[:, 8:10] = 0.0
+    smooth = (rows[0]._replace(fc1=0.0, fc2=0.0), rows[1]._replace(fc1=0.0, fc2=0.0))  # _smooth
     stick = kg.Stick(0.0, 0.0, smooth)
     if kind == PLANT_STICK:
         st = pc.friction.stick
@@ -497,6 +498,7 @@ class _Prepared:
     """A trial ready for :func:`~scararepro.core.kernel.run_trial`."""
 
     trial: kg.Trial
+    state: kg.State
     sat: Any
     asat: Any
     mj: _MujocoPlant
@@ -512,7 +514,7 @@ class _Prepared:
         With the MuJoCo plant the kernel steps ``self.mj``'s data in place: call it once
         per :func:`prepare`.
         """
-        return (self.trial, self.sat, self.asat, self.mj.step, ser)
+        return (self.trial, self.state, self.sat, self.asat, self.mj.step, ser)
 
 
 def prepare(cfg: TrialConfig) -> _Prepared:
@@ -531,7 +533,7 @@ def prepare(cfg: TrialConfig) -> _Prepared:
     q0 = _vec(q_ref[0] + np.asarray(cfg.trajectory.initial_error))
     dq0 = _vec(dq_ref[0] + np.asarray(cfg.trajectory.initial_velocity_error))
     kind = _plant_kind(cfg)
-    obs = _observer(v.observer_code, smc.observer)
+    obs, net = _observer(v.observer_code, smc.observer)
     plant, drive, elastic, stick, limits = _plant_groups(cfg, kind)
     mj = _mujoco_plant(cfg, q0, dq0) if kind == PLANT_MUJOCO else _no_mujoco()
     u_max = float(pc.u_max) if pc.u_max is not None else np.inf
@@ -540,6 +542,7 @@ def prepare(cfg: TrialConfig) -> _Prepared:
         ref=kg.Reference(t, q_ref, dq_ref, ddq_ref, q0, dq0),
         law=_law(cfg, smc, v),
         obs=obs,
+        net=net,
         adapt=_adaptation(cfg, obs, v),
         sense=_sensing(cfg, k_total, kind),
         faults=_faults(cfg, k_total),
@@ -552,7 +555,10 @@ def prepare(cfg: TrialConfig) -> _Prepared:
         mujoco=mj.group,
     )
     sat, asat = compiled_saturation(v.sat), compiled_saturation(v.adapt_sat)
-    return _Prepared(trial, sat, asat, mj, v)
+    na = len(net.cen) if obs.kind == OBS_GRNN else len(net.w1)
+    nb = len(net.chi_cen) if obs.kind == OBS_GRNN else len(net.w1)
+    state = kg.new_state(na, nb, len(net.w1), trial.sense.delay, trial.cmd.delay)
+    return _Prepared(trial, state, sat, asat, mj, v)
 
 
 def _status(cfg: TrialConfig, t: np.ndarray, code: int, last: int, value: float):

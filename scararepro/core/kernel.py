@@ -46,7 +46,7 @@ from numba import njit
 
 from scararepro.core import hardware as hw
 from scararepro.core import scenario as sc
-from scararepro.core.kernel_groups import ArmState, ControlState, SenseState
+from scararepro.core.kernel_groups import ArmRow
 
 #: The kernel's observer branches; ``ControllerKind.engine_code`` names one of them.
 OBS_NONE, OBS_GRNN, OBS_MLP = 0, 1, 2
@@ -58,8 +58,8 @@ LOOP_SOLVE, LOOP_PREVIOUS = 0, 1
 #: The true plants of :func:`advance` (``Plant.kind``), as ``sim._TruePlant.kind``.
 PLANT_RIGID, PLANT_ELASTIC, PLANT_STICK, PLANT_MUJOCO = 0, 1, 2, 3
 
-#: The fields of an arm parameter row (``Law.model``, ``Plant.rows``), in order.
-ARM_FIELDS = ("a", "b", "d", "c11", "c12", "c21", "v1", "v2", "fc1", "fc2", "coulomb_width")
+#: The fields of an arm parameter row (kernel_groups.ArmRow: ``Law.model``, ``Plant.rows``).
+ARM_FIELDS = ArmRow._fields
 
 #: Series columns written by :func:`record`, in order.
 KERNEL_COLUMNS = (
@@ -416,59 +416,53 @@ def _rk4_rigid(q0, q1, dq0, dq1, ta0, ta1, tb0, tb1, tc0, tc1, p, h):
 
 # ----------------------------------------------------------------------------- state
 @njit(cache=True)
-def initial_state(tr):
-    """The trial's state groups at k = 0: the plant at the reference's start (springs
-    relaxed, drive torque zero, stick state as hardware.initial_stick_state), the delay
-    lines full of the initial state / of zeros, the estimator as if it had been running."""
-    ref, obs, ts = tr.ref, tr.obs, tr.timing.ts
-    q, dq = ref.q0.copy(), ref.dq0.copy()
-    stuck = np.zeros(2, dtype=np.bool_)
-    sdir = np.zeros(2)
-    for i in range(2):
-        stuck[i] = dq[i] == 0.0
-        sdir[i] = _sign(dq[i])
-    dv = np.empty(8)
-    dv[4], dv[5] = tr.drive.wc[0], tr.drive.wc[1]
-    dv[6], dv[7] = tr.drive.rate[0], tr.drive.rate[1]
-    sp = np.empty(5)
-    sp[4] = tr.stick.stribeck_velocity
-    arm = ArmState(q, dq, q.copy(), dq.copy(), np.zeros(2), stuck, sdir, sp, dv)
-    line = np.empty((tr.sense.delay, 4))
-    for j in range(tr.sense.delay):
-        line[j, 0], line[j, 1], line[j, 2], line[j, 3] = q[0], q[1], dq[0], dq[1]
-    vq = np.empty(2)
-    vq[0], vq[1] = q[0] - ts * dq[0], q[1] - ts * dq[1]
-    zero = np.zeros(1, dtype=np.int64)
-    sen = SenseState(line, zero.copy(), q.copy(), dq.copy(), zero.copy(), vq, dq.copy(), zero + 1)
-    if obs.kind == OBS_GRNN:
-        na, nb = obs.cen.shape[0], obs.chi_cen.shape[0]
-    elif obs.kind == OBS_MLP:
-        na = nb = obs.w1.shape[0]
-    else:
-        na = nb = 0
-    ctl = ControlState(
-        np.zeros((na, 2)), np.zeros((nb, 2, 2)), obs.w1.copy(), obs.c.copy(), np.empty(4),
-        np.empty(2), np.empty(na), np.empty(nb), np.empty(na), np.zeros(2), np.zeros(2),
-        np.zeros((tr.cmd.delay, 2)), zero.copy(), zero.copy(),
-    )  # fmt: skip
-    return arm, sen, ctl
+def initial_state(tr, st):
+    """The state at k = 0, in place: the plant at the reference's start (springs relaxed,
+    drive torque zero, stick state as hardware.initial_stick_state), the delay lines full
+    of the initial state / of zeros, the velocity estimator as if it had been running, the
+    weights zero (the MLP's hidden layer at its initial values)."""
+    q0, q1 = tr.ref.q0
+    dq0, dq1 = tr.ref.dq0
+    ts = tr.timing.ts
+    a = st.arm[0]
+    a.q0, a.q1, a.dq0, a.dq1 = q0, q1, dq0, dq1
+    a.th0, a.th1, a.dth0, a.dth1 = q0, q1, dq0, dq1
+    a.tau0, a.tau1 = 0.0, 0.0
+    s = st.sense[0]
+    s.qm0, s.qm1, s.dqm0, s.dqm1 = q0, q1, dq0, dq1
+    s.vq0, s.vq1, s.vy0, s.vy1 = q0 - ts * dq0, q1 - ts * dq1, dq0, dq1
+    s.gap, s.at, s.taken = 1, 0, 0
+    c = st.control[0]
+    c.up0, c.up1, c.uh0, c.uh1 = 0.0, 0.0, 0.0, 0.0
+    c.at, c.fallbacks = 0, 0
+    for j in range(st.sline.shape[0]):
+        st.sline[j, 0], st.sline[j, 1], st.sline[j, 2], st.sline[j, 3] = q0, q1, dq0, dq1
+    st.cline[:] = 0.0
+    st.wa[:] = 0.0
+    st.wb[:] = 0.0
+    st.w1[:] = tr.net.w1
+    st.cb[:] = tr.net.c
+    st.stuck[0], st.stuck[1] = dq0 == 0.0, dq1 == 0.0
+    st.sdir[0], st.sdir[1] = _sign(dq0), _sign(dq1)
+    st.sp[4] = tr.stick.stribeck_velocity
+    st.dv[4], st.dv[5] = tr.drive.wc
+    st.dv[6], st.dv[7] = tr.drive.rate
 
 
 # ----------------------------------------------------------------------------- 0-1 sense
 @njit(cache=True)
-def sense(arm, sg, ss):
+def sense(arm, at_motor, delay, line, ss):
     """The state that reaches the controller at this sample: the link (or an elastic
     joint's motor) as sensed ``Sensing.delay`` samples ago (hardware.DelayLine)."""
-    if sg.at_motor:  # the encoder reads the motor
-        s0, s1, s2, s3 = arm.th[0], arm.th[1], arm.dth[0], arm.dth[1]
+    if at_motor:  # the encoder reads the motor
+        s0, s1, s2, s3 = arm.th0, arm.th1, arm.dth0, arm.dth1
     else:
-        s0, s1, s2, s3 = arm.q[0], arm.q[1], arm.dq[0], arm.dq[1]
-    if sg.delay > 0:
-        i = ss.at[0]
-        ln = ss.line
-        o0, o1, o2, o3 = ln[i, 0], ln[i, 1], ln[i, 2], ln[i, 3]
-        ln[i, 0], ln[i, 1], ln[i, 2], ln[i, 3] = s0, s1, s2, s3
-        ss.at[0] = (i + 1) % sg.delay
+        s0, s1, s2, s3 = arm.q0, arm.q1, arm.dq0, arm.dq1
+    if delay > 0:
+        i = ss.at
+        o0, o1, o2, o3 = line[i, 0], line[i, 1], line[i, 2], line[i, 3]
+        line[i, 0], line[i, 1], line[i, 2], line[i, 3] = s0, s1, s2, s3
+        ss.at = (i + 1) % delay
         s0, s1, s2, s3 = o0, o1, o2, o3
     return s0, s1, s2, s3
 
@@ -480,63 +474,85 @@ def _quantise(x, step):
 
 @njit(cache=True)
 def measure(s0, s1, s2, s3, sg, ss, stale, ts):
-    """The measurement the controller holds (``ss.qm``, ``ss.dqm``): the sensed state with
-    noise and quantisation, the velocity from the received angles if so configured; a
-    stale-measurement fault keeps the last one received."""
+    """The measurement the controller holds (``qm``, ``dqm`` of ``ss``): the sensed state
+    with noise and quantisation, the velocity from the received angles if so configured;
+    a stale-measurement fault keeps the last one received."""
     if stale:
         if sg.difference:  # no angle received at this sample
-            ss.gap[0] += 1
+            ss.gap += 1
         return
     qm0, qm1, dqm0, dqm1 = s0, s1, s2, s3
     if sg.noisy:
-        n = ss.taken[0]
+        n = ss.taken
         qm0 = qm0 + sg.q_std * sg.noise[n, 0]
         qm1 = qm1 + sg.q_std * sg.noise[n, 1]
         dqm0 = dqm0 + sg.dq_std * sg.noise[n, 2]
         dqm1 = dqm1 + sg.dq_std * sg.noise[n, 3]
-    ss.taken[0] += 1
+    ss.taken += 1
     qm0, qm1 = _quantise(qm0, sg.q_step), _quantise(qm1, sg.q_step)
     dqm0, dqm1 = _quantise(dqm0, sg.dq_step), _quantise(dqm1, sg.dq_step)
     if sg.difference:  # the filtered backward difference over the gap since the last angle
-        x0 = (qm0 - ss.vq[0]) / (ss.gap[0] * ts)
-        x1 = (qm1 - ss.vq[1]) / (ss.gap[0] * ts)
-        ss.vy[0] = ss.vy[0] + sg.beta * (x0 - ss.vy[0])
-        ss.vy[1] = ss.vy[1] + sg.beta * (x1 - ss.vy[1])
-        ss.vq[0], ss.vq[1] = qm0, qm1
-        ss.gap[0] = 1
-        dqm0, dqm1 = ss.vy[0], ss.vy[1]
-    ss.qm[0], ss.qm[1], ss.dqm[0], ss.dqm[1] = qm0, qm1, dqm0, dqm1
+        x0 = (qm0 - ss.vq0) / (ss.gap * ts)
+        x1 = (qm1 - ss.vq1) / (ss.gap * ts)
+        ss.vy0 = ss.vy0 + sg.beta * (x0 - ss.vy0)
+        ss.vy1 = ss.vy1 + sg.beta * (x1 - ss.vy1)
+        ss.vq0, ss.vq1 = qm0, qm1
+        ss.gap = 1
+        dqm0, dqm1 = ss.vy0, ss.vy1
+    ss.qm0, ss.qm1, ss.dqm0, ss.dqm1 = qm0, qm1, dqm0, dqm1
 
 
 # ----------------------------------------------------------------------------- 2-3 control
 @njit(cache=True)
-def features(obs, qm, dqm, cs):
-    """The observer's features of the measured state into ``cs.psi``, ``cs.chi`` (eq. 19
-    for the GRNN, the scaled tanh layer for the MLP); ``cs.x`` keeps the scaled input."""
-    x = cs.x
-    if obs.kind == OBS_NONE:
-        return
-    x[0] = (qm[0] - obs.in_off[0]) / obs.in_scale[0]
-    x[1] = (qm[1] - obs.in_off[1]) / obs.in_scale[1]
-    x[2] = (dqm[0] - obs.in_off[2]) / obs.in_scale[2]
-    x[3] = (dqm[1] - obs.in_off[3]) / obs.in_scale[3]
-    if obs.kind == OBS_GRNN:
-        cs.xc[0] = (qm[0] - obs.chi_off[0]) / obs.chi_scale[0]
-        cs.xc[1] = (qm[1] - obs.chi_off[1]) / obs.chi_scale[1]
-        _norm_gauss(x, obs.cen, obs.spread, cs.psi)
-        _norm_gauss(cs.xc, obs.chi_cen, obs.spread, cs.chi)
-    elif obs.kind == OBS_MLP:
-        w1, cb = cs.w1, cs.cb
-        for j in range(w1.shape[0]):
-            pre = w1[j, 0] * x[0] + w1[j, 1] * x[1] + w1[j, 2] * x[2] + w1[j, 3] * x[3]
-            cs.psi[j] = math.tanh(pre + cb[j]) * obs.feature_scale
-            cs.chi[j] = cs.psi[j]
+def law_command(qr0, qr1, dqr0, dqr1, ddqr0, ddqr1, law, ss, sat):
+    """Errors (eqs. 5-6) and the law (eq. 13) on the nominal model, before the observer:
+    ``(e0, e1, r0, r1, v0, v1, m00, m01, m11)``, ``u = v - M delta^``."""
+    e0 = ss.qm0 - qr0
+    e1 = ss.qm1 - qr1
+    de0 = ss.dqm0 - dqr0
+    de1 = ss.dqm1 - dqr1
+    (al0, al1), (xi0, xi1), b1, b2 = law.alpha, law.xi, law.b1, law.b2
+    r0 = de0 + al0 * e0
+    r1 = de1 + al1 * e1
+    acc0 = ddqr0 - b1 * sat(b2 * r0) - xi0 * _sign(r0)
+    acc1 = ddqr1 - b1 * sat(b2 * r1) - xi1 * _sign(r1)
+    if law.textbook:
+        acc0 = acc0 - al0 * de0
+        acc1 = acc1 - al1 * de1
+    m00, m01, m11 = _mass(ss.qm1, law.model)
+    n0, n1 = _bias(ss.qm1, ss.dqm0, ss.dqm1, law.model)
+    v0 = n0 + (m00 * acc0 + m01 * acc1)
+    v1 = n1 + (m01 * acc0 + m11 * acc1)
+    return e0, e1, r0, r1, v0, v1, m00, m01, m11
 
 
 @njit(cache=True)
-def terms(obs, cs):
-    """The observer's ``delta^ = a + B u``: ``(a0, a1, b00, b01, b10, b11)``."""
-    wa, wb, psi, chi = cs.wa, cs.wb, cs.psi, cs.chi
+def features(obs, ss, cen, chi_cen, x, xc, psi, chi, w1, cb):
+    """The observer's features of the measured state into ``psi``, ``chi`` (eq. 19 for the
+    GRNN, the scaled tanh layer for the MLP); ``x`` keeps the scaled input."""
+    if obs.kind == OBS_NONE:
+        return
+    off, sc_ = obs.in_off, obs.in_scale
+    x[0] = (ss.qm0 - off[0]) / sc_[0]
+    x[1] = (ss.qm1 - off[1]) / sc_[1]
+    x[2] = (ss.dqm0 - off[2]) / sc_[2]
+    x[3] = (ss.dqm1 - off[3]) / sc_[3]
+    if obs.kind == OBS_GRNN:
+        xc[0] = (ss.qm0 - obs.chi_off[0]) / obs.chi_scale[0]
+        xc[1] = (ss.qm1 - obs.chi_off[1]) / obs.chi_scale[1]
+        _norm_gauss(x, cen, obs.spread, psi)
+        _norm_gauss(xc, chi_cen, obs.spread, chi)
+    elif obs.kind == OBS_MLP:
+        for j in range(w1.shape[0]):
+            pre = w1[j, 0] * x[0] + w1[j, 1] * x[1] + w1[j, 2] * x[2] + w1[j, 3] * x[3]
+            psi[j] = math.tanh(pre + cb[j]) * obs.feature_scale
+            chi[j] = psi[j]
+
+
+@njit(cache=True)
+def terms(diagonal, wa, wb, psi, chi):
+    """The observer's ``delta^ = a + B u``: ``(a0, a1, b00, b01, b10, b11)``; B diagonal
+    for the GRNN's diagonal input coupling."""
     a0 = a1 = b00 = b01 = b10 = b11 = 0.0
     for j in range(wa.shape[0]):
         a0 += wa[j, 0] * psi[j]
@@ -547,7 +563,7 @@ def terms(obs, cs):
         b01 += c * wb[j, 0, 1]
         b10 += c * wb[j, 1, 0]
         b11 += c * wb[j, 1, 1]
-    if obs.diagonal and obs.kind == OBS_GRNN:
+    if diagonal:
         b01 = 0.0
         b10 = 0.0
     return a0, a1, b00, b01, b10, b11
@@ -569,48 +585,20 @@ def close_loop(law, m00, m01, m11, v0, v1, a0, a1, b00, b01, b10, b11, cs):
             u0 = (k11 * rh0 - k01 * rh1) / det
             u1 = (-k10 * rh0 + k00 * rh1) / det
             return u0, u1, a0 + (b00 * u0 + b01 * u1), a1 + (b10 * u0 + b11 * u1)
-        cs.fallbacks[0] += 1
-    up0, up1 = cs.u_prev[0], cs.u_prev[1]
+        cs.fallbacks += 1
+    up0, up1 = cs.up0, cs.up1
     dh0 = a0 + (b00 * up0 + b01 * up1)
     dh1 = a1 + (b10 * up0 + b11 * up1)
     return v0 - (m00 * dh0 + m01 * dh1), v1 - (m01 * dh0 + m11 * dh1), dh0, dh1
 
 
-@njit(cache=True)
-def control(k, ref, law, obs, ss, cs, sat):
-    """Errors (eqs. 5-6), the law (eq. 13) on the nominal model, the observer's estimate
-    and the loop. Returns ``(e0, e1, r0, r1, u0, u1, dh0, dh1)``, ``u`` unclipped."""
-    qm, dqm = ss.qm, ss.dqm
-    e0 = qm[0] - ref.q[k, 0]
-    e1 = qm[1] - ref.q[k, 1]
-    de0 = dqm[0] - ref.dq[k, 0]
-    de1 = dqm[1] - ref.dq[k, 1]
-    al, xi, b1, b2 = law.alpha, law.xi, law.b1, law.b2
-    r0 = de0 + al[0] * e0
-    r1 = de1 + al[1] * e1
-    acc0 = ref.ddq[k, 0] - b1 * sat(b2 * r0) - xi[0] * _sign(r0)
-    acc1 = ref.ddq[k, 1] - b1 * sat(b2 * r1) - xi[1] * _sign(r1)
-    if law.textbook:
-        acc0 = acc0 - al[0] * de0
-        acc1 = acc1 - al[1] * de1
-    m00, m01, m11 = _mass(qm[1], law.model)
-    n0, n1 = _bias(qm[1], dqm[0], dqm[1], law.model)
-    v0 = n0 + (m00 * acc0 + m01 * acc1)
-    v1 = n1 + (m01 * acc0 + m11 * acc1)
-    features(obs, qm, dqm, cs)
-    a0, a1, b00, b01, b10, b11 = terms(obs, cs)
-    u0, u1, dh0, dh1 = close_loop(law, m00, m01, m11, v0, v1, a0, a1, b00, b01, b10, b11, cs)
-    return e0, e1, r0, r1, u0, u1, dh0, dh1
-
-
 # ----------------------------------------------------------------------------- 3 adapt
 @njit(cache=True)
-def _mlp_error(cs, s0, s1, u0, u1):
-    """The MLP's output error backpropagated to each hidden unit, into ``cs.dh``
-    (with the weights before this sample's update)."""
-    wa, wb = cs.wa, cs.wb
+def _mlp_error(wa, wb, dh, s0, s1, u0, u1):
+    """The MLP's output error backpropagated to each hidden unit, into ``dh`` (with the
+    weights before this sample's update)."""
     for j in range(wa.shape[0]):
-        cs.dh[j] = (wa[j, 0] * s0 + wa[j, 1] * s1) + (
+        dh[j] = (wa[j, 0] * s0 + wa[j, 1] * s1) + (
             wb[j, 0, 0] * s0 * u0
             + wb[j, 0, 1] * s0 * u1
             + wb[j, 1, 0] * s1 * u0
@@ -630,9 +618,8 @@ def _leak(ad, s0, s1):
 
 
 @njit(cache=True)
-def _step_weights(ad, offdiag, s0, s1, u0, u1, cs):
+def _step_weights(ad, offdiag, s0, s1, u0, u1, wa, wb, psi, chi):
     """W_MN += g3 psi s^T, W_M += g4 chi s u^T (eqs. 29-30), with the robust leakage."""
-    wa, wb, psi, chi = cs.wa, cs.wb, cs.psi, cs.chi
     g3, g4 = ad.g3, ad.g4
     leak_a, leak_b = _leak(ad, s0, s1)
     leaky = ad.robust == R_SIGMA or ad.robust == R_EMOD
@@ -664,34 +651,35 @@ def _step_weights(ad, offdiag, s0, s1, u0, u1, cs):
 
 
 @njit(cache=True)
-def _step_hidden(ad, obs, cs):
-    """The MLP's hidden layer: plain backpropagation of ``cs.dh`` through the tanh."""
-    fs = obs.feature_scale
-    for j in range(cs.w1.shape[0]):
-        th = cs.psi[j] / fs  # the unscaled tanh, as the reference recovers it
-        g = ad.gh * cs.dh[j] * fs * (1.0 - th * th)
+def _step_hidden(gh, fs, psi, dh, x, w1, cb):
+    """The MLP's hidden layer: plain backpropagation of ``dh`` through the tanh."""
+    for j in range(w1.shape[0]):
+        th = psi[j] / fs  # the unscaled tanh, as the reference recovers it
+        g = gh * dh[j] * fs * (1.0 - th * th)
         for i in range(4):
-            cs.w1[j, i] += g * cs.x[i]
-        cs.cb[j] += g
+            w1[j, i] += g * x[i]
+        cb[j] += g
 
 
 @njit(cache=True)
-def adapt(r0, r1, u0, u1, b2, ad, obs, cs, asat):
+def adapt(r0, r1, u0, u1, b2, ad, obs, st, asat):
     """The weight laws (eqs. 29-30, forward Euler) with the unclipped ``u`` and the robust
-    modification of config.RobustAdaptation (controllers.adapt)."""
+    modification of config.RobustAdaptation (controllers.adapt); ``st`` the Net arrays."""
     s0 = asat(b2 * r0)
     s1 = asat(b2 * r1)
     if ad.robust == R_DEADZONE and abs(r0) < ad.d0 and abs(r1) < ad.d0:
         return
+    wa, wb, psi, chi, dh, x, w1, cb = st
     mlp = obs.kind == OBS_MLP
     if mlp:
-        _mlp_error(cs, s0, s1, u0, u1)
-    _step_weights(ad, not (obs.diagonal and obs.kind == OBS_GRNN), s0, s1, u0, u1, cs)
+        _mlp_error(wa, wb, dh, s0, s1, u0, u1)
+    offdiag = not (obs.diagonal and obs.kind == OBS_GRNN)
+    _step_weights(ad, offdiag, s0, s1, u0, u1, wa, wb, psi, chi)
     if ad.robust == R_PROJECTION:
-        _project(cs.wa.reshape(cs.wa.size), ad.bound)
-        _project(cs.wb.reshape(cs.wb.size), ad.bound)
+        _project(wa.reshape(wa.size), ad.bound)
+        _project(wb.reshape(wb.size), ad.bound)
     if mlp and obs.hidden_gain > 0.0:
-        _step_hidden(ad, obs, cs)
+        _step_hidden(ad.gh, obs.feature_scale, psi, dh, x, w1, cb)
 
 
 # ----------------------------------------------------------------------------- command, record
@@ -708,45 +696,43 @@ def _clip(u, u_max):
 def command(u0, u1, cmd, lost, cs):
     """The command sent at this sample: ``u_max`` applied, a lost command replaced by the
     last one sent (the drive keeps it). Remembers the unclipped ``u`` for the loop."""
-    cs.u_prev[0], cs.u_prev[1] = u0, u1
+    cs.up0, cs.up1 = u0, u1
     if cmd.clip:
         u0, u1 = _clip(u0, cmd.u_max), _clip(u1, cmd.u_max)
     if lost:
-        u0, u1 = cs.u_held[0], cs.u_held[1]
-    cs.u_held[0], cs.u_held[1] = u0, u1
+        u0, u1 = cs.uh0, cs.uh1
+    cs.uh0, cs.uh1 = u0, u1
     return u0, u1
 
 
 @njit(cache=True)
-def delay_command(u0, u1, cmd, cs):
+def delay_command(u0, u1, delay, line, cs):
     """The command that reaches the drive: the one sent ``Command.delay`` samples ago."""
-    if cmd.delay == 0:
+    if delay == 0:
         return u0, u1
-    i = cs.at[0]
-    a0, a1 = cs.line[i, 0], cs.line[i, 1]
-    cs.line[i, 0], cs.line[i, 1] = u0, u1
-    cs.at[0] = (i + 1) % cmd.delay
+    i = cs.at
+    a0, a1 = line[i, 0], line[i, 1]
+    line[i, 0], line[i, 1] = u0, u1
+    cs.at = (i + 1) % delay
     return a0, a1
 
 
 @njit(cache=True)
-def record(ser, k, arm, e0, e1, r0, r1, u0, u1, dh0, dh1, cs):
+def record(ser, k, arm, e0, e1, r0, r1, u0, u1, dh0, dh1, wa, wb):
     """Row ``k`` of the series (:data:`KERNEL_COLUMNS`): the true state, errors, command,
     estimate and the two weight norms."""
     na2 = 0.0
-    for j in range(cs.wa.shape[0]):
-        na2 += cs.wa[j, 0] * cs.wa[j, 0] + cs.wa[j, 1] * cs.wa[j, 1]
+    for j in range(wa.shape[0]):
+        na2 += wa[j, 0] * wa[j, 0] + wa[j, 1] * wa[j, 1]
     nb2 = 0.0
-    wb = cs.wb
     for j in range(wb.shape[0]):
         for i in range(2):
             nb2 += wb[j, i, 0] * wb[j, i, 0] + wb[j, i, 1] * wb[j, i, 1]
-    row = ser[k]
-    row[0], row[1], row[2], row[3] = arm.q[0], arm.q[1], arm.dq[0], arm.dq[1]
-    row[4], row[5], row[6], row[7] = e0, e1, r0, r1
-    row[8], row[9], row[10], row[11] = u0, u1, dh0, dh1
-    row[12] = math.sqrt(na2)
-    row[13] = math.sqrt(nb2)
+    ser[k, 0], ser[k, 1], ser[k, 2], ser[k, 3] = arm.q0, arm.q1, arm.dq0, arm.dq1
+    ser[k, 4], ser[k, 5], ser[k, 6], ser[k, 7] = e0, e1, r0, r1
+    ser[k, 8], ser[k, 9], ser[k, 10], ser[k, 11] = u0, u1, dh0, dh1
+    ser[k, 12] = math.sqrt(na2)
+    ser[k, 13] = math.sqrt(nb2)
 
 
 @njit(cache=True)
@@ -755,33 +741,34 @@ def _finite(a, b):
 
 
 @njit(cache=True)
-def sample_check(row, lim, sg, ss):
-    """The divergence test at t_k (sim._at_sample): ``(code, value)``, OK if all pass."""
-    if not _finite(row[8], row[9]):
+def sample_check(ser, k, lim, difference, ss):
+    """The divergence test at t_k (sim._at_sample) on row ``k``: ``(code, value)``, OK if
+    all pass."""
+    if not _finite(ser[k, 8], ser[k, 9]):
         return NONFINITE_U, 0.0
-    v = _outside(row[4], row[5], lim.e_max)
+    v = _outside(ser[k, 4], ser[k, 5], lim.e_max)
     if v != -1.0:
         return E_RANGE, v
-    v = _outside(row[12], row[13], lim.w_max)
+    v = _outside(ser[k, 12], ser[k, 13], lim.w_max)
     if v != -1.0:
         return W_RANGE, v
-    if sg.difference and not (_finite(ss.vy[0], ss.vy[1]) and _finite(ss.vq[0], ss.vq[1])):
+    if difference and not (_finite(ss.vy0, ss.vy1) and _finite(ss.vq0, ss.vq1)):
         return NONFINITE_VEL, v
     return OK, v
 
 
 # ----------------------------------------------------------------------------- 5 plant
 @njit(cache=True)
-def _drive_torques(tau, u0, u1, s0, h, drv):
+def _drive_torques(tau0, tau1, u0, u1, s0, h, drv):
     """The drive's torque at a step's start, middle and end (sim.rk4_drive): six values."""
     hq = 0.5 * h
-    wc, rt = drv.wc, drv.rate
-    ta0 = _lag_torque(tau[0], u0, s0, wc[0], rt[0])
-    ta1 = _lag_torque(tau[1], u1, s0, wc[1], rt[1])
-    tb0 = _lag_torque(tau[0], u0, s0 + hq, wc[0], rt[0])
-    tb1 = _lag_torque(tau[1], u1, s0 + hq, wc[1], rt[1])
-    tc0 = _lag_torque(tau[0], u0, s0 + h, wc[0], rt[0])
-    tc1 = _lag_torque(tau[1], u1, s0 + h, wc[1], rt[1])
+    (wc0, wc1), (rt0, rt1) = drv.wc, drv.rate
+    ta0 = _lag_torque(tau0, u0, s0, wc0, rt0)
+    ta1 = _lag_torque(tau1, u1, s0, wc1, rt1)
+    tb0 = _lag_torque(tau0, u0, s0 + hq, wc0, rt0)
+    tb1 = _lag_torque(tau1, u1, s0 + hq, wc1, rt1)
+    tc0 = _lag_torque(tau0, u0, s0 + h, wc0, rt0)
+    tc1 = _lag_torque(tau1, u1, s0 + h, wc1, rt1)
     return ta0, ta1, tb0, tb1, tc0, tc1
 
 
@@ -791,8 +778,8 @@ def _rk4_elastic(arm, ta0, ta1, tb0, tb1, tc0, tc1, p, el, h):
     the same order)."""
     hq = 0.5 * h
     h6 = h / 6.0
-    q0, q1, dq0, dq1 = arm.q[0], arm.q[1], arm.dq[0], arm.dq[1]
-    th0, th1, dth0, dth1 = arm.th[0], arm.th[1], arm.dth[0], arm.dth[1]
+    q0, q1, dq0, dq1 = arm.q0, arm.q1, arm.dq0, arm.dq1
+    th0, th1, dth0, dth1 = arm.th0, arm.th1, arm.dth0, arm.dth1
     ek, ed, jm = el.k, el.d, el.jm
     a10, a11, b10, b11 = _erhs(q0, q1, dq0, dq1, th0, th1, dth0, dth1, ta0, ta1, p, ek, ed, jm)
     k2q0 = dq0 + hq * a10
@@ -819,113 +806,93 @@ def _rk4_elastic(arm, ta0, ta1, tb0, tb1, tc0, tc1, p, el, h):
         q0 + h * k3q0, q1 + h * k3q1, k4q0, k4q1,
         th0 + h * k3t0, th1 + h * k3t1, k4t0, k4t1, tc0, tc1, p, ek, ed, jm,
     )  # fmt: skip
-    arm.q[0] = q0 + h6 * (((dq0 + 2.0 * k2q0) + 2.0 * k3q0) + k4q0)
-    arm.q[1] = q1 + h6 * (((dq1 + 2.0 * k2q1) + 2.0 * k3q1) + k4q1)
-    arm.dq[0] = dq0 + h6 * (((a10 + 2.0 * a20) + 2.0 * a30) + a40)
-    arm.dq[1] = dq1 + h6 * (((a11 + 2.0 * a21) + 2.0 * a31) + a41)
-    arm.th[0] = th0 + h6 * (((dth0 + 2.0 * k2t0) + 2.0 * k3t0) + k4t0)
-    arm.th[1] = th1 + h6 * (((dth1 + 2.0 * k2t1) + 2.0 * k3t1) + k4t1)
-    arm.dth[0] = dth0 + h6 * (((b10 + 2.0 * b20) + 2.0 * b30) + b40)
-    arm.dth[1] = dth1 + h6 * (((b11 + 2.0 * b21) + 2.0 * b31) + b41)
+    arm.q0 = q0 + h6 * (((dq0 + 2.0 * k2q0) + 2.0 * k3q0) + k4q0)
+    arm.q1 = q1 + h6 * (((dq1 + 2.0 * k2q1) + 2.0 * k3q1) + k4q1)
+    arm.dq0 = dq0 + h6 * (((a10 + 2.0 * a20) + 2.0 * a30) + a40)
+    arm.dq1 = dq1 + h6 * (((a11 + 2.0 * a21) + 2.0 * a31) + a41)
+    arm.th0 = th0 + h6 * (((dth0 + 2.0 * k2t0) + 2.0 * k3t0) + k4t0)
+    arm.th1 = th1 + h6 * (((dth1 + 2.0 * k2t1) + 2.0 * k3t1) + k4t1)
+    arm.dth0 = dth0 + h6 * (((b10 + 2.0 * b20) + 2.0 * b30) + b40)
+    arm.dth1 = dth1 + h6 * (((b11 + 2.0 * b21) + 2.0 * b31) + b41)
 
 
 @njit(cache=True)
-def advance_smooth(u0, u1, row, tr, arm):
+def advance_smooth(u0, u1, p, tm, drv, el, elastic, arm):
     """Rigid or elastic joints over one sample: ``Timing.sub`` RK4 steps, the torque the
     drive's at each stage's time (sim.rk4_drive / hardware.rk4_elastic)."""
-    h, p, drv = tr.timing.h, tr.plant.rows[row], tr.drive
-    elastic = tr.plant.kind == PLANT_ELASTIC
+    h = tm.h
     ta0, ta1, tb0, tb1, tc0, tc1 = u0, u1, u0, u1, u0, u1  # torque at s0, s0 + h/2, s0 + h
-    for i in range(tr.timing.sub):
+    for i in range(tm.sub):
         if drv.on:
-            ta0, ta1, tb0, tb1, tc0, tc1 = _drive_torques(arm.tau, u0, u1, i * h, h, drv)
+            ta0, ta1, tb0, tb1, tc0, tc1 = _drive_torques(arm.tau0, arm.tau1, u0, u1, i * h, h, drv)
         if elastic:
-            _rk4_elastic(arm, ta0, ta1, tb0, tb1, tc0, tc1, p, tr.elastic, h)
+            _rk4_elastic(arm, ta0, ta1, tb0, tb1, tc0, tc1, p, el, h)
             continue
-        q0, q1, dq0, dq1 = _rk4_rigid(
-            arm.q[0], arm.q[1], arm.dq[0], arm.dq[1], ta0, ta1, tb0, tb1, tc0, tc1, p, h
+        arm.q0, arm.q1, arm.dq0, arm.dq1 = _rk4_rigid(
+            arm.q0, arm.q1, arm.dq0, arm.dq1, ta0, ta1, tb0, tb1, tc0, tc1, p, h
         )
-        arm.q[0], arm.q[1], arm.dq[0], arm.dq[1] = q0, q1, dq0, dq1
 
 
 @njit(cache=True)
-def advance_stick(u0, u1, row, tr, arm):
+def advance_stick(u0, u1, p, smooth, tm, stk, drive, arm, stuck, sdir, sp, dv):
     """Stick-slip joints over one sample (sim._TruePlant.advance, kind "stick"): the
     friction levels of the current plant row (hardware.stick_params), then the substeps."""
-    p, st = tr.plant.rows[row], tr.stick
-    sp, dv = arm.sp, arm.dv
     sp[0], sp[1] = p[8], p[9]
-    sp[2], sp[3] = p[8] * st.static_scale, p[9] * st.static_scale
-    dv[0], dv[1], dv[2], dv[3] = arm.tau[0], arm.tau[1], u0, u1
-    h = tr.timing.h
-    q0, q1, dq0, dq1 = arm.q[0], arm.q[1], arm.dq[0], arm.dq[1]
-    for i in range(tr.timing.sub):
+    sp[2], sp[3] = p[8] * stk.static_scale, p[9] * stk.static_scale
+    dv[0], dv[1], dv[2], dv[3] = arm.tau0, arm.tau1, u0, u1
+    h = tm.h
+    q0, q1, dq0, dq1 = arm.q0, arm.q1, arm.dq0, arm.dq1
+    for i in range(tm.sub):
         q0, q1, dq0, dq1 = _stick_substep(
-            q0, q1, dq0, dq1, i * h, h, st.smooth[row], sp, arm.stuck, arm.sdir, dv, tr.drive.on
+            q0, q1, dq0, dq1, i * h, h, smooth, sp, stuck, sdir, dv, drive
         )
-    arm.q[0], arm.q[1], arm.dq[0], arm.dq[1] = q0, q1, dq0, dq1
+    arm.q0, arm.q1, arm.dq0, arm.dq1 = q0, q1, dq0, dq1
 
 
 @njit(cache=True)
-def advance_mujoco(u0, u1, row, tr, arm, mjstep):
-    """MuJoCo's ``mj_step`` ``Timing.sub`` times on the model of the current row (the one
-    with MujocoArm.set_params applied), as MujocoArm.step(u, sub)."""
-    mj = tr.mujoco
+def advance_mujoco(u0, u1, row, sub, mj, arm, mjstep):
+    """MuJoCo's ``mj_step`` ``sub`` times on the model of plant row ``row`` (the one with
+    MujocoArm.set_params applied), as MujocoArm.step(u, sub)."""
     mj.ctrl[0] = u0
     mj.ctrl[1] = u1
     maddr = mj.addr[row]
-    for _ in range(tr.timing.sub):
+    for _ in range(sub):
         mjstep(maddr, mj.addr[2])
-    arm.q[0], arm.q[1] = mj.qpos[0], mj.qpos[1]
-    arm.dq[0], arm.dq[1] = mj.qvel[0], mj.qvel[1]
+    arm.q0, arm.q1 = mj.qpos[0], mj.qpos[1]
+    arm.dq0, arm.dq1 = mj.qvel[0], mj.qvel[1]
 
 
 @njit(cache=True)
-def advance(k, u0, u1, tr, arm, mjstep):
-    """The true plant over one sample with ``u`` held (zero-order hold), as
-    sim._TruePlant.advance: the plant row of the payload change, the plant kind, then the
-    drive's torque at the end of the sample (Drive.end_sample)."""
-    row = 0 if tr.ref.t[k] < tr.plant.t_change else 1
-    kind = tr.plant.kind
-    if kind == PLANT_MUJOCO:
-        advance_mujoco(u0, u1, row, tr, arm, mjstep)
-    elif kind == PLANT_STICK:
-        advance_stick(u0, u1, row, tr, arm)
-    else:
-        advance_smooth(u0, u1, row, tr, arm)
-    drv = tr.drive
+def end_sample(u0, u1, ts, drv, arm):
+    """The drive's torque at the end of the sample (Drive.end_sample)."""
     if drv.on:
-        ts = tr.timing.ts
-        arm.tau[0] = _lag_torque(arm.tau[0], u0, ts, drv.wc[0], drv.rate[0])
-        arm.tau[1] = _lag_torque(arm.tau[1], u1, ts, drv.wc[1], drv.rate[1])
+        arm.tau0 = _lag_torque(arm.tau0, u0, ts, drv.wc[0], drv.rate[0])
+        arm.tau1 = _lag_torque(arm.tau1, u1, ts, drv.wc[1], drv.rate[1])
 
 
 @njit(cache=True)
-def plant_check(tr, arm):
+def plant_check(kind, drive, lim, bad, arm):
     """The divergence test at t_{k+1} (sim._TruePlant.runaway): every state of the plant.
     ``(code, value)``, OK if all pass."""
-    kind, lim = tr.plant.kind, tr.limits
     if kind == PLANT_MUJOCO:
-        bad = tr.mujoco.bad
         for i in range(bad.shape[0]):
             if bad[i] > 0:
                 return MUJOCO_RESET, -1.0
-    q, dq, th, dth, tau = arm.q, arm.dq, arm.th, arm.dth, arm.tau
-    if not (_finite(q[0], q[1]) and _finite(dq[0], dq[1])):
+    if not (_finite(arm.q0, arm.q1) and _finite(arm.dq0, arm.dq1)):
         return NONFINITE_STATE, -1.0
     elastic = kind == PLANT_ELASTIC
-    if elastic and not (_finite(th[0], th[1]) and _finite(dth[0], dth[1])):
+    if elastic and not (_finite(arm.th0, arm.th1) and _finite(arm.dth0, arm.dth1)):
         return NONFINITE_MOTOR, -1.0
-    if tr.drive.on and not _finite(tau[0], tau[1]):
+    if drive and not _finite(arm.tau0, arm.tau1):
         return NONFINITE_DRIVE, -1.0
-    v = _outside(dq[0], dq[1], lim.dq_max)
+    v = _outside(arm.dq0, arm.dq1, lim.dq_max)
     if v != -1.0:
         return DQ_MAX, v
     if elastic:
-        v = _outside(dth[0], dth[1], lim.dq_max)
+        v = _outside(arm.dth0, arm.dth1, lim.dq_max)
         if v != -1.0:
             return MOTOR_DQ_MAX, v
-        v = _outside(th[0] - q[0], th[1] - q[1], lim.e_max)
+        v = _outside(arm.th0 - arm.q0, arm.th1 - arm.q1, lim.e_max)
         if v != -1.0:
             return TWIST, v
     return OK, v
@@ -933,9 +900,10 @@ def plant_check(tr, arm):
 
 # ----------------------------------------------------------------------------- the loop
 @njit(cache=True)
-def run_trial(tr, sat, asat, mjstep, ser):
-    """One trial (a :class:`~scararepro.core.kernel_groups.Trial`): the stages of
-    sim.simulate in its order, one row of ``ser`` (:data:`KERNEL_COLUMNS`) per sample.
+def run_trial(tr, st, sat, asat, mjstep, ser):
+    """One trial (a :class:`~scararepro.core.kernel_groups.Trial`, its state ``st``, a
+    :class:`~scararepro.core.kernel_groups.State`): the stages of sim.simulate in its
+    order, one row of ``ser`` (:data:`KERNEL_COLUMNS`) per sample.
 
     ``sat`` and ``asat`` are the saturations of the law and of the adaptation signal,
     compiled first-class functions ``float64(float64)`` (engine.compiled_saturation);
@@ -945,25 +913,62 @@ def run_trial(tr, sat, asat, mjstep, ser):
     Returns ``(code, last, fallbacks, value)``: ``last`` samples were recorded; ``code``
     is a :mod:`~scararepro.core.scenario` status code and ``value`` the offending value.
     """
-    arm, ss, cs = initial_state(tr)
-    mask, kk = tr.faults.mask, tr.timing.k
-    code, last, value = OK, kk + 1, 0.0
+    initial_state(tr, st)
+    arm, ss, cs = st.arm[0], st.sense[0], st.control[0]
+    tm, ref, law, obs, ad, sg, cmd = tr.timing, tr.ref, tr.law, tr.obs, tr.adapt, tr.sense, tr.cmd
+    pl, drv, el, stk, lim, mj, nw = (
+        tr.plant,
+        tr.drive,
+        tr.elastic,
+        tr.stick,
+        tr.limits,
+        tr.mujoco,
+        tr.net,
+    )
+    t, rq, rdq, rddq, mask, stale = ref.t, ref.q, ref.dq, ref.ddq, tr.faults.mask, tr.faults.stale
+    wa, wb, psi, chi, x, sline, cline, bad = (
+        st.wa,
+        st.wb,
+        st.psi,
+        st.chi,
+        st.x,
+        st.sline,
+        st.cline,
+        mj.bad,
+    )
+    net = (wa, wb, psi, chi, st.dh, x, st.w1, st.cb)
+    diagonal = obs.diagonal and obs.kind == OBS_GRNN
+    kk, code, last, value = tm.k, OK, tm.k + 1, 0.0
     for k in range(kk + 1):
         faulty = mask.shape[0] > 0 and mask[k] != 0
-        s0, s1, s2, s3 = sense(arm, tr.sense, ss)
-        measure(s0, s1, s2, s3, tr.sense, ss, faulty and tr.faults.stale, tr.timing.ts)
-        e0, e1, r0, r1, u0, u1, dh0, dh1 = control(k, tr.ref, tr.law, tr.obs, ss, cs, sat)
-        adapt(r0, r1, u0, u1, tr.law.b2, tr.adapt, tr.obs, cs, asat)
-        u0, u1 = command(u0, u1, tr.cmd, faulty and not tr.faults.stale, cs)
-        record(ser, k, arm, e0, e1, r0, r1, u0, u1, dh0, dh1, cs)
-        code, value = sample_check(ser[k], tr.limits, tr.sense, ss)
+        s0, s1, s2, s3 = sense(arm, sg.at_motor, sg.delay, sline, ss)
+        measure(s0, s1, s2, s3, sg, ss, faulty and stale, tm.ts)
+        e0, e1, r0, r1, v0, v1, m00, m01, m11 = law_command(
+            rq[k, 0], rq[k, 1], rdq[k, 0], rdq[k, 1], rddq[k, 0], rddq[k, 1], law, ss, sat
+        )
+        features(obs, ss, nw.cen, nw.chi_cen, x, st.xc, psi, chi, st.w1, st.cb)
+        a0, a1, b00, b01, b10, b11 = terms(diagonal, wa, wb, psi, chi)
+        u0, u1, dh0, dh1 = close_loop(law, m00, m01, m11, v0, v1, a0, a1, b00, b01, b10, b11, cs)
+        adapt(r0, r1, u0, u1, law.b2, ad, obs, net, asat)
+        u0, u1 = command(u0, u1, cmd, faulty and not stale, cs)
+        record(ser, k, arm, e0, e1, r0, r1, u0, u1, dh0, dh1, wa, wb)
+        code, value = sample_check(ser, k, lim, sg.difference, ss)
         if code != OK or k == kk:
             last = k + 1
             break
-        u0, u1 = delay_command(u0, u1, tr.cmd, cs)
-        advance(k, u0, u1, tr, arm, mjstep)
-        code, value = plant_check(tr, arm)
+        # 5. the true plant over one sample, u held (sim._TruePlant.advance)
+        u0, u1 = delay_command(u0, u1, cmd.delay, cline, cs)
+        row = 0 if t[k] < pl.t_change else 1  # the payload change
+        if pl.kind == PLANT_MUJOCO:
+            advance_mujoco(u0, u1, row, tm.sub, mj, arm, mjstep)
+        elif pl.kind == PLANT_STICK:
+            p, smooth = pl.rows[row], stk.smooth[row]
+            advance_stick(u0, u1, p, smooth, tm, stk, drv.on, arm, st.stuck, st.sdir, st.sp, st.dv)
+        else:
+            advance_smooth(u0, u1, pl.rows[row], tm, drv, el, pl.kind == PLANT_ELASTIC, arm)
+        end_sample(u0, u1, tm.ts, drv, arm)
+        code, value = plant_check(pl.kind, drv.on, lim, bad, arm)
         if code != OK:
             last = k + 1
             break
-    return code, last, cs.fallbacks[0], value
+    return code, last, cs.fallbacks, value

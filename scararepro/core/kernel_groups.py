@@ -14,14 +14,16 @@ signature serves every trial. A ``jitclass`` cannot be cached on disk (5-8 s of 
 in every process); numpy structured records can, but a scalar read from a record is a load
 from memory at every use.
 
-Parameter groups are read-only in the kernel. The mutable state of a trial (the plant's,
-the sensor's, the weights) is in the state groups at the end, made of small arrays that the
-stages update in place; :func:`scararepro.core.kernel.run_trial` allocates them.
+Parameter groups are read-only in the kernel; their small vectors are tuples (values, like
+their scalars). The mutable state of a trial is :class:`State`: three numpy records with
+named fields (the plant's, the sensor's, the controller's scalars; numba passes a record as
+a pointer, without the reference counting that an array taken out of a tuple costs at each
+use) and the work arrays (weights, features, delay lines).
 """
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
@@ -53,6 +55,26 @@ def known_keys() -> frozenset[str]:
 
 
 # ----------------------------------------------------------------------------- parameters
+class ArmRow(NamedTuple):
+    """One arm's parameters (model.ArmParams), as the kernel's dynamics read them."""
+
+    a: float
+    b: float
+    d: float
+    c11: float
+    c12: float
+    c21: float
+    v1: float
+    v2: float
+    fc1: float
+    fc2: float
+    coulomb_width: float
+
+
+Pair = tuple[float, float]
+Quad = tuple[float, float, float, float]
+
+
 @reads("timing.T", "timing.Ts", "timing.substeps")
 class Timing(NamedTuple):
     """The sample grid and the plant's integration step."""
@@ -75,8 +97,8 @@ class Reference(NamedTuple):
     q: np.ndarray  # (K + 1, 2) q_ref [rad]
     dq: np.ndarray  # (K + 1, 2) dq_ref [rad/s]
     ddq: np.ndarray  # (K + 1, 2) ddq_ref [rad/s^2]
-    q0: np.ndarray  # (2) initial q: q_ref(0) + trajectory.initial_error [rad]
-    dq0: np.ndarray  # (2) initial dq [rad/s]
+    q0: Pair  # initial q: q_ref(0) + trajectory.initial_error [rad]
+    dq0: Pair  # initial dq [rad/s]
 
 
 @reads(
@@ -87,14 +109,14 @@ class Reference(NamedTuple):
 class Law(NamedTuple):
     """The control law (eq. 13) and how its algebraic loop with the observer is closed."""
 
-    alpha: np.ndarray  # (2) alpha_i [1/s] (eq. 6)
-    xi: np.ndarray  # (2) switching gains xi_i
+    alpha: Pair  # alpha_i [1/s] (eq. 6)
+    xi: Pair  # switching gains xi_i
     b1: float
     b2: float
     textbook: bool  # law_form textbook: the law also cancels alpha de
     solve: bool  # loop solve (else previous: delta^ with the last u)
     det_min: float  # controllers.LOOP_DET_MIN (passed at run time, not frozen in the cache)
-    model: np.ndarray  # (11) the controller's nominal model, ARM_FIELDS order
+    model: ArmRow  # the controller's nominal model
 
 
 @reads(
@@ -102,21 +124,26 @@ class Law(NamedTuple):
     choices={("controller", "grnn", "input_coupling"): ("full", "diagonal")},
 )
 class Observer(NamedTuple):
-    """The observer's structure (``OBS_*``): GRNN centres or MLP initial weights, scales."""
+    """The observer (``OBS_*``): its scales and gains (its arrays are :class:`Network`)."""
 
     kind: int  # ControllerKind.engine_code (kernel.OBS_*)
     diagonal: bool  # GRNN input_coupling diagonal
     spread: float  # GRNN spread [grid spacings]
-    in_off: np.ndarray  # (4) input offset: GRNN origin / MLP mid
-    in_scale: np.ndarray  # (4) input scale: GRNN spacing / MLP half-range
-    chi_off: np.ndarray  # (2) GRNN chi origin
-    chi_scale: np.ndarray  # (2) GRNN chi spacing
+    in_off: Quad  # input offset: GRNN origin / MLP mid
+    in_scale: Quad  # input scale: GRNN spacing / MLP half-range
+    chi_off: Pair  # GRNN chi origin
+    chi_scale: Pair  # GRNN chi spacing
+    feature_scale: float  # MLPObserver.feature_scale
+    hidden_gain: float  # MLP hidden-layer gain
+
+
+class Network(NamedTuple):
+    """The observer's arrays: GRNN centres, MLP initial hidden layer (empty when unused)."""
+
     cen: np.ndarray  # (N, 4) GRNN Psi centres (scaled)
     chi_cen: np.ndarray  # (M, 2) GRNN chi centres
     w1: np.ndarray  # (H, 4) MLP initial hidden weights
     c: np.ndarray  # (H) MLP initial hidden biases
-    feature_scale: float  # MLPObserver.feature_scale
-    hidden_gain: float  # MLP hidden-layer gain
 
 
 @reads(
@@ -185,7 +212,7 @@ class Plant(NamedTuple):
     """The true plant: which one (``PLANT_*``) and its parameters before / after the change."""
 
     kind: int  # kernel.PLANT_RIGID, PLANT_ELASTIC, PLANT_STICK or PLANT_MUJOCO
-    rows: np.ndarray  # (2, 11) ArmParams before and after the payload change (ARM_FIELDS)
+    rows: tuple[ArmRow, ArmRow]  # the true plant before and after the payload change
     t_change: float  # payload change time [s] (inf: none)
 
 
@@ -194,17 +221,17 @@ class Drive(NamedTuple):
     """The drive (hardware.Drive): first-order lag and rate limit of the torque."""
 
     on: bool  # not ideal: the torque follows u through hardware.lag_torque
-    wc: np.ndarray  # (2) 2 pi f_c [rad/s] (inf: no lag)
-    rate: np.ndarray  # (2) torque rate limit [1/s] (inf: none)
+    wc: Pair  # 2 pi f_c [rad/s] (inf: no lag)
+    rate: Pair  # torque rate limit [1/s] (inf: none)
 
 
 @reads("plant.elasticity")
 class Elastic(NamedTuple):
     """Two-mass joints (hardware.elastic_rhs)."""
 
-    k: np.ndarray  # (2) joint stiffness K
-    d: np.ndarray  # (2) joint damping D
-    jm: np.ndarray  # (2) motor inertia J_m
+    k: Pair  # joint stiffness K
+    d: Pair  # joint damping D
+    jm: Pair  # motor inertia J_m
 
 
 @reads("plant.friction.stick")
@@ -213,7 +240,7 @@ class Stick(NamedTuple):
 
     static_scale: float  # f_s / f_c
     stribeck_velocity: float  # v_s [rad/s]
-    smooth: np.ndarray  # (2, 11) the plant rows without their dry friction (hardware._smooth)
+    smooth: tuple[ArmRow, ArmRow]  # Plant.rows without their dry friction (hardware._smooth)
 
 
 @reads("plant.dq_max", "plant.e_max", "plant.w_max")
@@ -243,6 +270,7 @@ class Trial(NamedTuple):
     ref: Reference
     law: Law
     obs: Observer
+    net: Network
     adapt: Adaptation
     sense: Sensing
     faults: Faults
@@ -256,36 +284,33 @@ class Trial(NamedTuple):
 
 
 # ----------------------------------------------------------------------------- state
-class ArmState(NamedTuple):
-    """The true plant's state, updated in place by the plant stages."""
-
-    q: np.ndarray  # (2) link angles [rad]
-    dq: np.ndarray  # (2) [rad/s]
-    th: np.ndarray  # (2) motor angles of two-mass joints (springs relaxed at first)
-    dth: np.ndarray  # (2)
-    tau: np.ndarray  # (2) drive torque at the start of the sample (zero at first)
-    stuck: np.ndarray  # (2) bool: stick-slip joint at rest (hardware.StickState)
-    sdir: np.ndarray  # (2) the direction each slipping joint's friction opposes
-    sp: np.ndarray  # (5) hardware.StickParams of the current row: fc0, fc1, fs0, fs1, vs
-    dv: np.ndarray  # (8) the drive for the stick step: tau0, tau1, u0, u1, wc0, wc1, rt0, rt1
+def _record(*fields: str, ints: tuple[str, ...] = ()) -> np.dtype:
+    return np.dtype([(f, np.float64) for f in fields] + [(f, np.int64) for f in ints], align=True)
 
 
-class SenseState(NamedTuple):
-    """The sensor side: delay line, the measurement held, the velocity estimator."""
+#: The true plant's state (a numpy record: named fields, no refcounting in the kernel).
+ARM_STATE = _record(
+    "q0", "q1", "dq0", "dq1",  # link angles [rad], velocities [rad/s]
+    "th0", "th1", "dth0", "dth1",  # motor side of two-mass joints (springs relaxed at first)
+    "tau0", "tau1",  # drive torque at the start of the sample (zero at first)
+)  # fmt: skip
+#: The sensor side: the measurement the controller holds, the velocity estimator, counters.
+SENSE_STATE = _record(
+    "qm0", "qm1", "dqm0", "dqm1",  # the measurement held [rad, rad/s]
+    "vq0", "vq1", "vy0", "vy1",  # the estimator's last angle received, its filtered dq
+    ints=("gap", "at", "taken"),  # samples since the last angle; next delay-line slot;
+)  # measurements taken (rows of Sensing.noise used)  # fmt: skip
+#: The controller's scalar memory: the last unclipped u, the last command sent, counters.
+CONTROL_STATE = _record("up0", "up1", "uh0", "uh1", ints=("at", "fallbacks"))
 
-    line: np.ndarray  # (delay, 4) sensed states not yet delivered (the initial one first)
-    at: np.ndarray  # (1) int64: next slot of ``line``
-    qm: np.ndarray  # (2) the angles the controller holds [rad]
-    dqm: np.ndarray  # (2) the velocities it holds [rad/s]
-    taken: np.ndarray  # (1) int64: measurements taken (rows of ``Sensing.noise`` used)
-    vq: np.ndarray  # (2) the last angle received by the velocity estimator
-    vy: np.ndarray  # (2) its filtered estimate
-    gap: np.ndarray  # (1) int64: samples since the last angle received
 
+class State(NamedTuple):
+    """A trial's mutable state: three records (one element each) and the work arrays,
+    allocated by :func:`new_state`, (re)initialised by ``kernel.initial_state``."""
 
-class ControlState(NamedTuple):
-    """The controller's memory: weights, features of this sample, commands, loop counts."""
-
+    arm: np.ndarray  # (1) ARM_STATE
+    sense: np.ndarray  # (1) SENSE_STATE
+    control: np.ndarray  # (1) CONTROL_STATE
     wa: np.ndarray  # (N, 2) W_MN (Psi weights)
     wb: np.ndarray  # (M, 2, 2) W_M (chi weights)
     w1: np.ndarray  # (H, 4) MLP hidden weights
@@ -295,13 +320,20 @@ class ControlState(NamedTuple):
     psi: np.ndarray  # (N) Psi features
     chi: np.ndarray  # (M) chi features
     dh: np.ndarray  # (H) MLP backpropagated error
-    u_prev: np.ndarray  # (2) last unclipped u (loop previous, fallback)
-    u_held: np.ndarray  # (2) last command sent (a lost command keeps it)
-    line: np.ndarray  # (delay, 2) commands not yet delivered (zeros first)
-    at: np.ndarray  # (1) int64: next slot of ``line``
-    fallbacks: np.ndarray  # (1) int64: samples where the loop fell back to the previous u
+    sline: np.ndarray  # (Sensing.delay, 4) sensed states not yet delivered
+    cline: np.ndarray  # (Command.delay, 2) commands not yet delivered
+    stuck: np.ndarray  # (2) bool: stick-slip joint at rest (hardware.StickState)
+    sdir: np.ndarray  # (2) the direction each slipping joint's friction opposes
+    sp: np.ndarray  # (5) hardware.StickParams of the current row: fc0, fc1, fs0, fs1, vs
+    dv: np.ndarray  # (8) the drive for the stick step: tau0, tau1, u0, u1, wc0, wc1, rt0, rt1
 
 
-def empty(shape: Any, dtype: Any = np.float64) -> np.ndarray:
-    """A zero array (the groups' fields that a trial does not use are empty of this)."""
-    return np.zeros(shape, dtype=dtype)
+def new_state(na: int, nb: int, nh: int, sense_delay: int, command_delay: int) -> State:
+    """The state arrays of a trial with ``na`` Psi / ``nb`` chi features and ``nh`` MLP
+    hidden units (0 when unused) and the two delays [samples]."""
+    z = np.zeros
+    return State(
+        z(1, ARM_STATE), z(1, SENSE_STATE), z(1, CONTROL_STATE), z((na, 2)), z((nb, 2, 2)),
+        z((nh, 4)), z(nh), z(4), z(2), z(na), z(nb), z(nh), z((sense_delay, 4)),
+        z((command_delay, 2)), z(2, dtype=np.bool_), z(2), z(5), z(8),
+    )  # fmt: skip
