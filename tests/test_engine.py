@@ -683,3 +683,36 @@ def test_analytic_engine_runs_without_mujoco():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["ok", "None"], out.stderr
+
+
+# ------------------------------------------------------------------ the kernel's shape
+def test_supported_keys_are_derived_from_the_kernel_groups():
+    """``engine.KNOWN_KEYS`` is the union of the keys the groups of kernel_groups read: every
+    parameter group of a ``Trial`` declares its keys, and a key whose group stops reading it
+    becomes one the kernel refuses off its default."""
+    from typing import get_type_hints
+
+    from scararepro.core import kernel_groups as kg
+
+    assert engine.KNOWN_KEYS == kg.known_keys()
+    groups = set(get_type_hints(kg.Trial).values()) - {kg.Network}  # read via the registry
+    assert groups == set(kg.GROUP_KEYS), groups ^ set(kg.GROUP_KEYS)
+    without_faults = kg.known_keys() - set(kg.GROUP_KEYS[kg.Faults])
+    unknown = {".".join(p) for p in engine._unknown_paths(without_faults)}
+    assert {"faults.rate", "faults.target"} <= unknown
+
+
+def test_no_kernel_function_is_over_80_lines():
+    """Issue 23: the compiled loop in named stages, none over ~80 lines."""
+    import ast
+    import inspect
+
+    from scararepro.core import kernel
+
+    tree = ast.parse(inspect.getsource(kernel))
+    lengths = {
+        f.name: f.end_lineno - f.lineno + 1 for f in tree.body if isinstance(f, ast.FunctionDef)
+    }
+    assert "run_trial" in lengths and len(lengths) > 20
+    assert max(lengths.values()) <= 80, sorted(lengths.items(), key=lambda kv: -kv[1])[:3]
+    assert not hasattr(engine, "_run")

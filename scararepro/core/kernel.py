@@ -4,33 +4,44 @@ them in the reference loop's order.
 
 A trial comes in as the named groups of :mod:`scararepro.core.kernel_groups` (a
 :class:`~scararepro.core.kernel_groups.Trial`, built by
-:func:`scararepro.core.engine.prepare`); its state lives in the state groups there, small
-arrays that the stages update in place. The stages, in the order of a sample ``k``:
+:func:`scararepro.core.engine.prepare`); its state is a
+:class:`~scararepro.core.kernel_groups.State`: three numpy records with named fields (the
+plant's, the sensor's, the controller's scalars) and the work arrays, updated in place. The
+stages, in the order of a sample ``k``:
 
-====================  ==========================================  =====================
-stage                 what it does                                reference (sim.py)
-====================  ==========================================  =====================
-:func:`sense`         the state the encoder reads, delayed        ``_TruePlant.sensed``,
-                                                                  ``hardware.DelayLine``
-:func:`measure`       noise, quantisation, velocity estimate,     ``sim._measure``,
-                      a stale-measurement fault                   ``VelocityEstimator``
-:func:`control`       errors (eqs. 5-6), law (eq. 13), observer   ``SMC.step``
-                      terms, the algebraic loop u <-> delta^
-:func:`adapt`         weight laws (eqs. 29-30), robust terms,     ``controllers.adapt``
-                      the MLP's hidden layer
-:func:`command`       u_max, a lost command                       ``sim.simulate``
-:func:`record`        one row of the series                       ``sim.simulate``
-:func:`sample_check`  divergence test at t_k                      ``sim._at_sample``
-:func:`advance`       the true plant over one sample: rigid,      ``_TruePlant.advance``
-                      elastic, stick-slip or MuJoCo; the drive
-:func:`plant_check`   divergence test at t_{k+1}                  ``_TruePlant.runaway``
-====================  ==========================================  =====================
+=====================================  ====================================  =======================
+stage                                  what it does                          reference
+=====================================  ====================================  =======================
+:func:`sense`                          the state the encoder reads, delayed  ``_TruePlant.sensed``,
+                                                                             ``hardware.DelayLine``
+:func:`measure`                        noise, quantisation, velocity         ``sim._measure``
+                                       estimate; a stale-measurement fault
+:func:`law_command`                    errors (eqs. 5-6), law (eq. 13)       ``SMC.step``
+:func:`features`, :func:`terms`        the observer's delta^ = a + B u       ``*Observer.terms``
+:func:`close_loop`                     the algebraic loop u <-> delta^       ``SMC.step``
+:func:`adapt`                          weight laws (eqs. 29-30), robust      ``controllers.adapt``
+                                       terms, the MLP's hidden layer
+:func:`command`, :func:`delay_command` u_max, a lost command; the delay      ``sim.simulate``
+:func:`record`, :func:`sample_check`   one row of the series; the            ``sim._at_sample``
+                                       divergence test at t_k
+:func:`advance_smooth`,                the true plant over one sample:       ``_TruePlant.advance``
+:func:`advance_stick`,                 rigid or elastic, stick-slip,
+:func:`advance_mujoco`,                MuJoCo; the drive
+:func:`end_sample`
+:func:`plant_check`                    divergence test at t_{k+1}            ``_TruePlant.runaway``
+=====================================  ====================================  =======================
 
 Everything compiled is in this one file on purpose: numba's disk cache (``cache=True``)
 revalidates a function against its own source file only, so a stage in another module
-could change without :func:`run_trial`'s cached machine code noticing. A new stage or
-hardware effect goes here (a function, a call in :func:`run_trial` or :func:`advance`)
-with its numbers in a group of :mod:`~scararepro.core.kernel_groups` (docs/extending.md).
+could change without :func:`run_trial`'s cached machine code noticing (the functions
+compiled from :mod:`~scararepro.core.hardware` and :mod:`~scararepro.core.scenario`,
+``_lag_torque``, ``_stribeck``, ``_outside``, are the exception: clear ``__pycache__``
+after editing one of those). A stage takes the arrays it uses, hoisted once in
+:func:`run_trial`, never a group of arrays: numba reference-counts each array taken out of
+a tuple at every call (a ``Trial`` passed to each stage ran at 3x the C loop; ``make
+bench``). A new stage or hardware effect goes here (a function, called from
+:func:`run_trial`) with its numbers in a group of :mod:`~scararepro.core.kernel_groups`
+(docs/extending.md).
 
 The arithmetic is the reference's, operation by operation and in the same order, as scalar
 code (the two differ only in the summation order inside numpy's matmul / einsum, and in

@@ -7,12 +7,17 @@ keys whose effect it carries (:func:`reads`); the set of keys the kernel impleme
 :data:`scararepro.core.engine.KNOWN_KEYS`, is their union (:func:`known_keys`), so that a
 new group, or a new key read by one, is supported by declaring it here and nowhere else.
 
-Why ``NamedTuple`` (measured, ``make bench``; see docs/extending.md): numba passes a
-namedtuple of scalars and arrays by value, keeps its scalars in registers and its type is a
-plain tuple type, so the kernel stays cached on disk (``cache=True``) and one compiled
-signature serves every trial. A ``jitclass`` cannot be cached on disk (5-8 s of compilation
-in every process); numpy structured records can, but a scalar read from a record is a load
-from memory at every use.
+Why these types (measured by the kernel / C ratio of ``make bench``'s 50 s GRNN-SMC trial,
+kernel and C alternating in one run): parameter groups are ``NamedTuple`` classes of scalars and
+tuples, values that numba passes without reference counting, caches on disk (``cache=True``)
+and types as one signature for every trial; arrays only where a trial has many numbers (the
+reference, the centres, the noise, the fault mask). The mutable state is numpy records: a
+record passes as a pointer, while every array passed to a function or taken out of a tuple
+costs an atomic incref / decref at each call. A first cut with the state as namedtuples of
+small arrays, passed whole to each stage, ran at 3.07x the C loop (1.99x with
+``inline="always"``, which took 42 s to compile); records, tuples and the arrays hoisted
+once in ``run_trial``: 1.16x. A ``jitclass`` cannot be cached on disk (its compilation would
+be paid in every process) and was not tried.
 
 Parameter groups are read-only in the kernel; their small vectors are tuples (values, like
 their scalars). The mutable state of a trial is :class:`State`: three numpy records with
