@@ -411,14 +411,14 @@ def _law(cfg: TrialConfig, smc: ctl.SMC, v: Variants) -> kg.Law:
 
 def _observer(code: int, obs) -> tuple[kg.Observer, kg.Network]:
     """The observer's structure as the kernel's groups (``OBS_*``)."""
-    z2, z4 = _vec(0.0), _vec(0.0, 4)
+    z2, z4, one2, one4 = _vec(0.0), _vec(0.0, 4), _vec(1.0), _vec(1.0, 4)  # unused scales: 1
 
     def arr(x) -> np.ndarray:
         return np.ascontiguousarray(x, dtype=np.float64)
 
     if code == OBS_NONE:
         return (
-            kg.Observer(code, False, 0.0, z4, z4, z2, z2, 0.0, 0.0),
+            kg.Observer(code, False, 0.0, z4, one4, z2, one2, 0.0, 0.0),
             kg.Network(_EMPTY4, _EMPTY2, _EMPTY4, _EMPTY1),
         )
     if code == OBS_GRNN:
@@ -429,7 +429,7 @@ def _observer(code: int, obs) -> tuple[kg.Observer, kg.Network]:
         ), kg.Network(arr(obs.centres), arr(obs.chi_centres), _EMPTY4, _EMPTY1)  # fmt: skip
     if code == OBS_MLP:
         return kg.Observer(
-            code, False, 0.0, _vec(obs.mid, 4), _vec(obs.half, 4), z2, z2,
+            code, False, 0.0, _vec(obs.mid, 4), _vec(obs.half, 4), z2, one2,
             float(obs.feature_scale), float(obs.cfg.hidden_gain),
         ), kg.Network(_EMPTY4, _EMPTY2, arr(obs.w1), arr(obs.c))  # fmt: skip
     raise EngineUnsupported(f"observer engine code {code} is not a branch of the kernel")

@@ -187,19 +187,6 @@ def _norm_gauss(x, cen, spread, out):
 
 
 @njit(cache=True)
-def _project(w, bound):
-    """Scale ``w`` back onto ``||w||_2 <= bound`` in place (projection modification)."""
-    n2 = 0.0
-    for k in range(w.shape[0]):
-        n2 += w[k] * w[k]
-    n = math.sqrt(n2)
-    if n > bound:
-        f = bound / n
-        for k in range(w.shape[0]):
-            w[k] *= f
-
-
-@njit(cache=True)
 def _sign(x):
     if x > 0.0:
         return 1.0
@@ -488,10 +475,15 @@ def measure(s0, s1, s2, s3, sg, ss, stale, ts):
     """The measurement the controller holds (``qm``, ``dqm`` of ``ss``): the sensed state
     with noise and quantisation, the velocity from the received angles if so configured;
     a stale-measurement fault keeps the last one received."""
-    if stale:
-        if sg.difference:  # no angle received at this sample
-            ss.gap += 1
-        return
+    if not stale:
+        _take(s0, s1, s2, s3, sg, ss, ts)
+    elif sg.difference:  # no angle received at this sample
+        ss.gap += 1
+
+
+@njit(cache=True)
+def _take(s0, s1, s2, s3, sg, ss, ts):
+    """A measurement taken: noise, quantisation, the velocity estimate (into ``ss``)."""
     qm0, qm1, dqm0, dqm1 = s0, s1, s2, s3
     if sg.noisy:
         n = ss.taken
@@ -538,26 +530,33 @@ def law_command(qr0, qr1, dqr0, dqr1, ddqr0, ddqr1, law, ss, sat):
 
 
 @njit(cache=True)
+def _tanh_layer(x, w1, cb, fs, psi, chi):
+    """The MLP's features: the scaled tanh of its hidden layer (one per row of ``w1``)."""
+    for j in range(w1.shape[0]):
+        pre = w1[j, 0] * x[0] + w1[j, 1] * x[1] + w1[j, 2] * x[2] + w1[j, 3] * x[3]
+        psi[j] = math.tanh(pre + cb[j]) * fs
+        chi[j] = psi[j]
+
+
+@njit(cache=True, inline="always")
 def features(obs, ss, cen, chi_cen, x, xc, psi, chi, w1, cb):
-    """The observer's features of the measured state into ``psi``, ``chi`` (eq. 19 for the
-    GRNN, the scaled tanh layer for the MLP); ``x`` keeps the scaled input."""
-    if obs.kind == OBS_NONE:
-        return
+    """The observer's features of the measured state into ``psi``, ``chi``: eq. (19) for the
+    GRNN, the scaled tanh layer for the MLP; ``x`` keeps the scaled input.
+
+    Without branches: an observer's arrays are empty when it is not the one configured (no
+    GRNN centres for the MLP, no hidden layer for the GRNN), so the other's steps do nothing,
+    and numba's reference-count pruning can drop the arrays' incref / decref pairs (a branch
+    per kind here cost ~8 atomic pairs per sample)."""
     off, sc_ = obs.in_off, obs.in_scale
     x[0] = (ss.qm0 - off[0]) / sc_[0]
     x[1] = (ss.qm1 - off[1]) / sc_[1]
     x[2] = (ss.dqm0 - off[2]) / sc_[2]
     x[3] = (ss.dqm1 - off[3]) / sc_[3]
-    if obs.kind == OBS_GRNN:
-        xc[0] = (ss.qm0 - obs.chi_off[0]) / obs.chi_scale[0]
-        xc[1] = (ss.qm1 - obs.chi_off[1]) / obs.chi_scale[1]
-        _norm_gauss(x, cen, obs.spread, psi)
-        _norm_gauss(xc, chi_cen, obs.spread, chi)
-    elif obs.kind == OBS_MLP:
-        for j in range(w1.shape[0]):
-            pre = w1[j, 0] * x[0] + w1[j, 1] * x[1] + w1[j, 2] * x[2] + w1[j, 3] * x[3]
-            psi[j] = math.tanh(pre + cb[j]) * obs.feature_scale
-            chi[j] = psi[j]
+    xc[0] = (ss.qm0 - obs.chi_off[0]) / obs.chi_scale[0]
+    xc[1] = (ss.qm1 - obs.chi_off[1]) / obs.chi_scale[1]
+    _norm_gauss(x, cen, obs.spread, psi)
+    _norm_gauss(xc, chi_cen, obs.spread, chi)
+    _tanh_layer(x, w1, cb, obs.feature_scale, psi, chi)
 
 
 @njit(cache=True)
@@ -605,10 +604,10 @@ def close_loop(law, m00, m01, m11, v0, v1, a0, a1, b00, b01, b10, b11, cs):
 
 # ----------------------------------------------------------------------------- 3 adapt
 @njit(cache=True)
-def _mlp_error(wa, wb, dh, s0, s1, u0, u1):
-    """The MLP's output error backpropagated to each hidden unit, into ``dh`` (with the
-    weights before this sample's update)."""
-    for j in range(wa.shape[0]):
+def _mlp_error(n, wa, wb, dh, s0, s1, u0, u1):
+    """The MLP's output error backpropagated to its ``n`` hidden units, into ``dh`` (with
+    the weights before this sample's update)."""
+    for j in range(n):
         dh[j] = (wa[j, 0] * s0 + wa[j, 1] * s1) + (
             wb[j, 0, 0] * s0 * u0
             + wb[j, 0, 1] * s0 * u1
@@ -629,12 +628,13 @@ def _leak(ad, s0, s1):
 
 
 @njit(cache=True)
-def _step_weights(ad, offdiag, s0, s1, u0, u1, wa, wb, psi, chi):
-    """W_MN += g3 psi s^T, W_M += g4 chi s u^T (eqs. 29-30), with the robust leakage."""
+def _step_weights(on, ad, offdiag, s0, s1, u0, u1, wa, wb, psi, chi):
+    """W_MN += g3 psi s^T, W_M += g4 chi s u^T (eqs. 29-30), with the robust leakage; no
+    step unless ``on``."""
     g3, g4 = ad.g3, ad.g4
     leak_a, leak_b = _leak(ad, s0, s1)
     leaky = ad.robust == R_SIGMA or ad.robust == R_EMOD
-    for j in range(wa.shape[0]):
+    for j in range(wa.shape[0] if on else 0):
         st0 = g3 * (psi[j] * s0)
         st1 = g3 * (psi[j] * s1)
         if leaky:
@@ -643,7 +643,7 @@ def _step_weights(ad, offdiag, s0, s1, u0, u1, wa, wb, psi, chi):
         else:
             wa[j, 0] += st0
             wa[j, 1] += st1
-    for j in range(wb.shape[0]):
+    for j in range(wb.shape[0] if on else 0):
         c = chi[j]
         st00 = g4 * (c * s0 * u0)
         st11 = g4 * (c * s1 * u1)
@@ -662,9 +662,10 @@ def _step_weights(ad, offdiag, s0, s1, u0, u1, wa, wb, psi, chi):
 
 
 @njit(cache=True)
-def _step_hidden(gh, fs, psi, dh, x, w1, cb):
-    """The MLP's hidden layer: plain backpropagation of ``dh`` through the tanh."""
-    for j in range(w1.shape[0]):
+def _step_hidden(n, gh, fs, psi, dh, x, w1, cb):
+    """The MLP's hidden layer (its first ``n`` units): plain backpropagation of ``dh``
+    through the tanh."""
+    for j in range(n):
         th = psi[j] / fs  # the unscaled tanh, as the reference recovers it
         g = gh * dh[j] * fs * (1.0 - th * th)
         for i in range(4):
@@ -673,24 +674,56 @@ def _step_hidden(gh, fs, psi, dh, x, w1, cb):
 
 
 @njit(cache=True)
-def adapt(r0, r1, u0, u1, b2, ad, obs, st, asat):
+def _project2(w, bound, on):
+    """``_project`` of a (N, 2) array in its flat order, if ``on``."""
+    n2 = 0.0
+    for j in range(w.shape[0] if on else 0):
+        n2 += w[j, 0] * w[j, 0]
+        n2 += w[j, 1] * w[j, 1]
+    n = math.sqrt(n2)
+    if on and n > bound:
+        f = bound / n
+        for j in range(w.shape[0]):
+            w[j, 0] *= f
+            w[j, 1] *= f
+
+
+@njit(cache=True)
+def _project3(w, bound, on):
+    """``_project`` of a (M, 2, 2) array in its flat order, if ``on``."""
+    n2 = 0.0
+    for j in range(w.shape[0] if on else 0):
+        for i in range(2):
+            n2 += w[j, i, 0] * w[j, i, 0]
+            n2 += w[j, i, 1] * w[j, i, 1]
+    n = math.sqrt(n2)
+    if on and n > bound:
+        f = bound / n
+        for j in range(w.shape[0]):
+            for i in range(2):
+                w[j, i, 0] *= f
+                w[j, i, 1] *= f
+
+
+@njit(cache=True, inline="always")
+def adapt(r0, r1, u0, u1, b2, ad, obs, net, asat):
     """The weight laws (eqs. 29-30, forward Euler) with the unclipped ``u`` and the robust
-    modification of config.RobustAdaptation (controllers.adapt); ``st`` the Net arrays."""
+    modification of config.RobustAdaptation (controllers.adapt); ``net`` the weights and
+    features ``(wa, wb, psi, chi, dh, x, w1, cb)``. Each step runs over a count that is 0
+    where it does not apply (no branch on the arrays: see :func:`features`)."""
+    wa, wb, psi, chi, dh, x, w1, cb = net
     s0 = asat(b2 * r0)
     s1 = asat(b2 * r1)
-    if ad.robust == R_DEADZONE and abs(r0) < ad.d0 and abs(r1) < ad.d0:
-        return
-    wa, wb, psi, chi, dh, x, w1, cb = st
+    on = not (ad.robust == R_DEADZONE and abs(r0) < ad.d0 and abs(r1) < ad.d0)
     mlp = obs.kind == OBS_MLP
-    if mlp:
-        _mlp_error(wa, wb, dh, s0, s1, u0, u1)
+    _mlp_error(dh.shape[0] if on and mlp else 0, wa, wb, dh, s0, s1, u0, u1)
     offdiag = not (obs.diagonal and obs.kind == OBS_GRNN)
-    _step_weights(ad, offdiag, s0, s1, u0, u1, wa, wb, psi, chi)
-    if ad.robust == R_PROJECTION:
-        _project(wa.reshape(wa.size), ad.bound)
-        _project(wb.reshape(wb.size), ad.bound)
-    if mlp and obs.hidden_gain > 0.0:
-        _step_hidden(ad.gh, obs.feature_scale, psi, dh, x, w1, cb)
+    _step_weights(on, ad, offdiag, s0, s1, u0, u1, wa, wb, psi, chi)
+    project = on and ad.robust == R_PROJECTION
+    _project2(wa, ad.bound, project)
+    _project3(wb, ad.bound, project)
+    nh = w1.shape[0] if on and mlp and obs.hidden_gain > 0.0 else 0
+    _step_hidden(nh, ad.gh, obs.feature_scale, psi, dh, x, w1, cb)
 
 
 # ----------------------------------------------------------------------------- command, record
@@ -927,27 +960,13 @@ def run_trial(tr, st, sat, asat, mjstep, ser):
     initial_state(tr, st)
     arm, ss, cs = st.arm[0], st.sense[0], st.control[0]
     tm, ref, law, obs, ad, sg, cmd = tr.timing, tr.ref, tr.law, tr.obs, tr.adapt, tr.sense, tr.cmd
-    pl, drv, el, stk, lim, mj, nw = (
-        tr.plant,
-        tr.drive,
-        tr.elastic,
-        tr.stick,
-        tr.limits,
-        tr.mujoco,
-        tr.net,
-    )
+    pl, drv, el, stk, lim, mj = tr.plant, tr.drive, tr.elastic, tr.stick, tr.limits, tr.mujoco
+    # every array the loop uses, taken out of its group once (docs/extending.md)
     t, rq, rdq, rddq, mask, stale = ref.t, ref.q, ref.dq, ref.ddq, tr.faults.mask, tr.faults.stale
-    wa, wb, psi, chi, x, sline, cline, bad = (
-        st.wa,
-        st.wb,
-        st.psi,
-        st.chi,
-        st.x,
-        st.sline,
-        st.cline,
-        mj.bad,
-    )
-    net = (wa, wb, psi, chi, st.dh, x, st.w1, st.cb)
+    wa, wb, psi, chi, x, xc, w1, cb = st.wa, st.wb, st.psi, st.chi, st.x, st.xc, st.w1, st.cb
+    sline, cline, bad, cen, chi_cen = st.sline, st.cline, mj.bad, tr.net.cen, tr.net.chi_cen
+    stuck, sdir, sp, dv = st.stuck, st.sdir, st.sp, st.dv
+    net = (wa, wb, psi, chi, st.dh, x, w1, cb)
     diagonal = obs.diagonal and obs.kind == OBS_GRNN
     kk, code, last, value = tm.k, OK, tm.k + 1, 0.0
     for k in range(kk + 1):
@@ -957,7 +976,7 @@ def run_trial(tr, st, sat, asat, mjstep, ser):
         e0, e1, r0, r1, v0, v1, m00, m01, m11 = law_command(
             rq[k, 0], rq[k, 1], rdq[k, 0], rdq[k, 1], rddq[k, 0], rddq[k, 1], law, ss, sat
         )
-        features(obs, ss, nw.cen, nw.chi_cen, x, st.xc, psi, chi, st.w1, st.cb)
+        features(obs, ss, cen, chi_cen, x, xc, psi, chi, w1, cb)
         a0, a1, b00, b01, b10, b11 = terms(diagonal, wa, wb, psi, chi)
         u0, u1, dh0, dh1 = close_loop(law, m00, m01, m11, v0, v1, a0, a1, b00, b01, b10, b11, cs)
         adapt(r0, r1, u0, u1, law.b2, ad, obs, net, asat)
@@ -974,7 +993,7 @@ def run_trial(tr, st, sat, asat, mjstep, ser):
             advance_mujoco(u0, u1, row, tm.sub, mj, arm, mjstep)
         elif pl.kind == PLANT_STICK:
             p, smooth = pl.rows[row], stk.smooth[row]
-            advance_stick(u0, u1, p, smooth, tm, stk, drv.on, arm, st.stuck, st.sdir, st.sp, st.dv)
+            advance_stick(u0, u1, p, smooth, tm, stk, drv.on, arm, stuck, sdir, sp, dv)
         else:
             advance_smooth(u0, u1, pl.rows[row], tm, drv, el, pl.kind == PLANT_ELASTIC, arm)
         end_sample(u0, u1, tm.ts, drv, arm)
