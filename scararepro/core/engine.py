@@ -140,6 +140,8 @@ KNOWN_KEYS: frozenset[str] = kg.known_keys()
 #: reference loop and says so (``result.extra["engine_fallback"]``), ``numba`` refuses.
 REFERENCE_ONLY: frozenset[str] = frozenset(
     {"robot", "trajectory.posture", "trajectory.height"}  # a described arm (docs/model.md 2.10)
+    # Python objects of plugins: a hardware effect, an observer's settings (docs/extending.md)
+    | {"plant.effects", "controller.options"}
 )
 
 
@@ -334,6 +336,9 @@ def check_supported(cfg: TrialConfig) -> Variants:
             obj = getattr(obj, k)
         if obj not in values:
             raise EngineUnsupported(f"config key {'.'.join(path)} = {obj!r} is not implemented")
+    if cfg.plant.effects:  # the added effects of plugins (hardware.EFFECTS) are Python code
+        kinds = ", ".join(repr(e.kind) for e in cfg.plant.effects)
+        raise EngineUnsupported(f"hardware effect {kinds} (plant.effects) is not compiled")
     for path in _unknown_paths(known_keys()):
         off, value = _off_default(cfg, path)
         if off:

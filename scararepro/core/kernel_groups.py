@@ -52,11 +52,15 @@ def reads(*keys: str, choices: dict[tuple[str, ...], tuple[str, ...]] | None = N
 
 #: Keys that change nothing the loop computes: labels and what is computed afterwards.
 NO_EFFECT: tuple[str, ...] = ("name", "notes", "source", "metrics")
+#: Keys whose effect reaches the kernel through the registries it checks: the plugins a
+#: trial loads (what they register is checked by ``engine.check_supported``).
+VIA_REGISTRIES: tuple[str, ...] = ("plugins",)
 
 
 def known_keys() -> frozenset[str]:
-    """Every key the groups read, with :data:`NO_EFFECT`: what the kernel implements."""
-    return frozenset(NO_EFFECT).union(*GROUP_KEYS.values())
+    """Every key the groups read, with :data:`NO_EFFECT` and :data:`VIA_REGISTRIES`: what
+    the kernel implements."""
+    return frozenset(NO_EFFECT + VIA_REGISTRIES).union(*GROUP_KEYS.values())
 
 
 # ----------------------------------------------------------------------------- parameters
@@ -94,6 +98,7 @@ class Timing(NamedTuple):
     "trajectory.amplitude", "trajectory.centre", "trajectory.elbow", "trajectory.initial_error",
     "trajectory.initial_velocity_error", "trajectory.link_lengths", "trajectory.omega",
     "trajectory.phase", "trajectory.smooth_start", "trajectory.space",
+    "trajectory.options",  # a plugin reference's options: it arrives as arrays on the grid
 )  # fmt: skip
 class Reference(NamedTuple):
     """The reference on the sample grid (``scenario.reference_arrays``) and the start."""
