@@ -51,9 +51,10 @@ numba cannot compile, a config key no group reads set away from its default) is 
 ``engine="auto"`` and raises :class:`EngineUnsupported` (one line) with ``"numba"``.
 
 Cost. Compilation is cached on disk (``__pycache__``): the first use in a checkout
-compiles the kernel in ~10-20 s (and each saturation in ~0.1 s); later processes load it
-in ~1 s (plus ~0.5 s to import numba). Warm, one sample of the paper's GRNN-SMC (45
-neurons) takes ~1 us, like the same loop in C at ``gcc -O2`` (``make bench``).
+compiles the kernel's ~45 functions (90 s on a 2-core machine at load ~8, ``make bench``;
+each saturation ~0.1 s more); later processes load it in ~1.3 s (plus ~0.5 s to import
+numba). Warm, one sample of the paper's GRNN-SMC (45 neurons) takes ~1 us, 1.02x the same
+loop in C at ``gcc -O2`` in the same run.
 
 Memory: a trial holds its series, ``(K + 1) x 14`` float64 plus the reference
 ``(K + 1) x 7``: a 50 s trial at 1 kHz is 50 001 x 21 x 8 B = 8.4 MB (the returned
@@ -606,8 +607,8 @@ _WARM: dict[str, float] = {}
 def warmup() -> float:
     """Compile (or load from numba's on-disk cache) the kernel; seconds it took.
 
-    The first call in a fresh checkout compiles (~5-10 s); later processes load the cache
-    in well under a second. Calls after the first in a process return 0.
+    The first call in a fresh checkout compiles (~30-90 s, with the machine's load); later
+    processes load the cache in ~1 s. Calls after the first in a process return 0.
     """
     if "single" in _WARM:
         return 0.0
