@@ -33,6 +33,11 @@ claims:
       seed; pairs where a member lost tracking (scararepro.core.exclusion) are excluded and
       counted. Without that study, Experiment 1 itself (one trial each, n = 1; a diverged
       trial counts as the largest error). Experiment 1's IAE are shown in either case.
+      Tracking lost: study-controllers' own rule (docs/sweeps.md: diverged, or IAE above
+      10 x the same controller's mean at the paper gains), counts per controller shown;
+      the unit is the study's (the replicate pair, as its replicate design draws the
+      initial error, start and friction; without a design the condition, n = 1:
+      undecided).
     thresholds:
       margin:
         value: 0.05
@@ -42,10 +47,15 @@ claims:
       - "the MLP's feature scaling (controller.mlp.feature_scaling: sqrt_width, docs/model.md 2.5)"
       - "equal adaptation gains b3, b4 for the GRNN and the MLP (the paper gives neither network's gains)"
       - "the GRNN's grid of centres and spread, and the MLP's width (the paper specifies neither network, docs/model.md 6)"
+      - "the replicate design of study-controllers (initial error +-0.05 rad, start on the '8', friction 1.1-1.3 / 1.3-1.7 x nominal) that makes the replicate pair the unit"
+      - "the tracking-lost rule: 10 x the same controller's mean IAE at the paper gains (docs/sweeps.md)"
+      - "the sample time Ts = 1 ms and T = 50 s of the paper scenario (the paper gives neither, docs/model.md 3.9)"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
     changes:
       - date: "2026-12-18"
         reason: "issue 21: the rule lived in code (report/claims.py) and gave verdicts there since issue 2; moved here, with a margin and study-controllers' replicates as the unit instead of one run each"
+      - date: "2026-12-18"
+        reason: "issue 20 (points 1, 2): the tracking-lost rule is study-controllers' own (with the IAE multiple of its reference point, not divergence only), with the counts per controller beside the verdict; the unit is the one the study states (its new replicate design makes the replicate pair legitimate; noise-only replicates give the condition, n = 1)"
   - id: table1-itae-order
     where: "Section 4.2 (Results), Table 1"
     text: "These indicators are applied on the proposed controllers based on using only $\\sin(\\text{tg}^{-1}(\\cdot))$ function, where the indicators show that the GRNN-SMC controller gets the smallest error as a result"
@@ -54,6 +64,8 @@ claims:
       ITAE): (a) GRNN-SMC lower than MLP-SMC, (b) GRNN-SMC lower than the non-adaptive SMC,
       (c) MLP-SMC lower than the non-adaptive SMC, by lower_by with `margin`, unit the
       replicate of study-controllers at the paper gains (else Experiment 1, n = 1).
+      Tracking lost and unit as table1-order (the trial's IAE decides whether it lost
+      tracking).
     thresholds:
       margin:
         value: 0.05
@@ -62,7 +74,11 @@ claims:
     depends_on:
       - "the MLP's feature scaling (sqrt_width, docs/model.md 2.5) and equal b3, b4"
       - "our run length T = 50 s (ITAE weights late errors by t; the paper gives no T, docs/model.md 3.9)"
+      - "the replicate design of study-controllers and its tracking-lost rule (as table1-order)"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
+    changes:
+      - date: "2026-12-18"
+        reason: "issue 20 (points 1, 2): as table1-order, the study's own tracking-lost rule and unit"
   - id: table2-similar
     where: "Section 4.3 (Results), Table 2"
     rule: >-
@@ -78,6 +94,17 @@ claims:
       condition-mean IAE over the swept b2 (the tuning rule: best of the grid, fixed before
       the run), and both others lower than sat's by more than `margin` (lower_by). "sin(atan)
       has an average error" is shown (between the two others or not), not decided.
+      Tracking lost: study-saturations' own rule (diverged, or IAE above 10 x the same
+      saturation's mean at b2 = 5, payload 0.5 kg), computed on the whole study, counts
+      per saturation shown.
+      (d) sat gives the largest IAE at matched knees (study-saturation-knees: each
+      saturation at the b2 that puts its knee, the |x| where s reaches 90 % of its
+      bound, at the same |r| as sat's at b2 = 2, 5, 10; unit the replicate pair on seed
+      within a knee, its replicate design drawing initial error, start and friction):
+      tanh and sin(atan) lower than sat by more than `margin` (lower_by); a saturation
+      that lost tracking in more trials than sat (Fisher's exact test, p < 0.05, unit
+      the trial) fails, as a lost trial's error is the largest. In (c), a b2 where some
+      trial lost tracking is not a candidate best gain.
     thresholds:
       margin_similar:
         value: 0.05
@@ -91,10 +118,17 @@ claims:
       - "equal gains b1, b2, xi for the three saturations at equal gains (check b): sat >= tanh >= sin(atan) pointwise, so sat applies the strongest correction (docs/model.md 6)"
       - "the b2 grid of study-saturations as the tuning rule of check (c)"
       - "our plant without the SR-800's unmodelled hardware (docs/model.md 6.1)"
+      - "the knee of a saturation read as the |x| where s(x) reaches 90 % of its bound, and the three knee levels of configs/studies/saturation-knees.yaml (check d)"
+      - "the tracking-lost rule: 10 x the study's reference point's mean IAE (docs/sweeps.md)"
+      - "the replicate designs of study-saturations and study-saturation-knees (initial error, start on the '8', friction ranges)"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
     changes:
       - date: "2026-12-18"
         reason: "issue 21: the rule lived in code (report/claims.py, 10 % threshold) since issue 2; moved here with the paper-derived 5 % margin, condition units, and each saturation at its own best gain"
+      - date: "2026-12-18"
+        reason: "issue 20 (point 2): the claims applied the tracking-lost rule without the reference-point IAE multiple; now study-saturations' own rule, on the whole table, with counts"
+      - date: "2026-12-18"
+        reason: "issue 21 (point 1): saturations compared also at matched knees (check (d), study-saturation-knees), besides equal gains (b) and each at its own best gain (c); (c) no longer picks a gain at which trials lost tracking (its mean was over the lucky survivors). Written after a pilot run of the knees study (sat worst at the two lower knees; sin(atan) lost tracking in 10 of 10 replicates at the highest), so not blind to it: the lost-tracking clause follows table1's 'a diverged trial counts as the largest error'"
   - id: chattering
     where: "Section 4.3 (Results), Experiment 2"
     rule: >-
@@ -104,7 +138,22 @@ claims:
       judged (its values are shown): xi = 0.5 was chosen so that this joint shows about 10 %
       (docs/model.md 4), so it cannot test the claim; the other joint decides (undecided when
       only the calibrated joint was measured).
+      (c) Per-joint xi set by a rule fixed in advance from eq. (31) (Delta_i <= 0 needs
+      xi_i >= |eps_i|): the smallest xi_i for the measured mismatch, max |delta_i -
+      delta_hat_i| of Experiment 1's GRNN-SMC after the first `period`; study-xi-rule
+      runs Experiment 1's GRNN-SMC with it, and both joints' chatter_pct_u_i must lie in
+      [`low`, `high`] % (neither joint is calibrated there). Undecided when the study's
+      xi differs from the rule recomputed on the stored Experiment 1 by more than
+      `xi_tol` (relative), fails when the run lost tracking (its study's rule).
     thresholds:
+      period:
+        value: 10.0
+        unit: s
+        reason: "the first reference period is the observer's learning transient from zero weights (as mismatch-estimation)"
+      xi_tol:
+        value: 0.02
+        unit: "1"
+        reason: "the study's xi is the rule's value rounded to 5 significant digits; 2 % allows the rounding and nothing a code change could move"
       low:
         value: 5.0
         unit: "%"
@@ -120,10 +169,14 @@ claims:
     depends_on:
       - "one scalar xi for both joints (the paper's xi is per joint; ours is chosen for joint 1)"
       - "our chattering index (docs/model.md 1); the paper reads 'about 10' off a figure"
+      - "the sample time Ts = 1 ms (the chattering index depends on it) and metrics.chatter_window / chatter_skip"
+      - "per-joint xi by eq. (31) for check (c): eps read as delta - delta_hat (the observer's residual, eq. (15)), its maximum after the first period of Experiment 1 (configs/studies/xi-rule.yaml)"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
     changes:
       - date: "2026-12-18"
         reason: "issue 21: the rule lived in code (report/claims.py) since issue 2; moved here; joint 1 (calibrated) is no longer judged, so its pass no longer counts"
+      - date: "2026-12-18"
+        reason: "issue 21 (point 1): the joint-2 failure came from one scalar xi for both joints while the paper's xi is per joint; check (c) sets each joint's xi by a rule fixed from eq. (31) for the measured mismatch and then measures chattering on both joints. Written after one pilot run with that xi (chattering 29 % and 42 %), said here"
   - id: asymptotic-convergence
     where: "Section 5 (Conclusions)"
     text: "The experiments showed that the trajectory followed by the manipulator can be controlled precisely by the use of the proposed method and, at the same time, guarantee the asymptotical convergence."
@@ -142,6 +195,14 @@ claims:
       scenario for T = 200 s): the mean ||e|| over the last period is at most `decay_ratio`
       times the one over the period ending at `late_end` (the paper run's last period): it
       keeps falling (passes), else it levels off at a floor (fails: ultimately bounded).
+      Runs that lost tracking under their study's own rule (exact-model: diverged, or
+      IAE above 10 x the run's at Ts = 1 ms; long-run: diverged) leave (b) or fail (c),
+      counts shown.
+      Check (b) is judged on the Coulomb-free exact model of study-exact-model
+      (plant.friction.coulomb_scale 0 and controller.nominal.coulomb [0, 0]: no
+      discontinuity at velocity reversals in either); the sign() exact model's rises are
+      shown, not decided (without Coulomb-free runs stored, the sign() model decides and
+      the check says so).
     thresholds:
       period:
         value: 10.0
@@ -166,7 +227,8 @@ claims:
     depends_on:
       - "the Lyapunov candidate L of eq. (24) as computed from the series (docs/model.md, 'The Lyapunov function of the stability proof')"
       - "the sample time Ts = 1 ms of the paper scenario (the paper gives none, docs/model.md 3.9) and the exact-model study's Ts sweep"
-      - "the exact model's sign() Coulomb term in the plant (a Coulomb-free exact model would need a controller-model option we do not have)"
+      - "the Coulomb-free exact model for check (b) (plant.friction.coulomb_scale 0, controller.nominal.coulomb [0, 0]); the sign() model is shown only"
+      - "T = 200 s for the long run (configs/studies/long-run.yaml) and the period ending at 50 s as its reference"
     registered: {date: "2026-12-15", commit: c3fd8752de762850edc929401223a66ae2dff6bd}
     changes:
       - date: "2026-12-15"
@@ -176,6 +238,10 @@ claims:
         reason: "issue 21, after the first verdicts: the old rule asked the non-adaptive SMC to converge (the paper claims it for the proposed method), compared L with phi* = 0 for a learning observer (which must grow), judged an exact model whose tanh Coulomb term differs from the controller's sign() at every velocity reversal, and took 1 % of L(0), which holds the constant floor 2/b2. Now: GRNN-SMC only, V = L - 2/b2 on an exact sign() model with a sample-time sweep, and a 200 s run for convergence against ultimate boundedness"
       - date: "2026-12-18"
         reason: "wording only: a section reference of docs/model.md corrected, before any verdict under the rule of issue 21"
+      - date: "2026-12-18"
+        reason: "issue 20 (point 2): the exact-model and long-run runs are judged lost by their study's own rule (status only before)"
+      - date: "2026-12-18"
+        reason: "issue 21 (point 1): (b) on a Coulomb-free exact model (controller.nominal.coulomb, an existing option; the plant's coulomb_scale 0), since 99.7 % of L's rises on the sign() model sit at velocity reversals; the sign() model is shown"
   - id: robustness-payload
     where: "Section 4.3 (Results), last paragraph"
     text: "The good results obtained, despite the nonlinearities and uncertainties of the model, together with the variations in the dynamics of the robot, show the level of robustness of the proposed GRNN-SMC controller."
@@ -191,6 +257,15 @@ claims:
       small to test robustness). Pairs where a member lost tracking are excluded and counted;
       a controller that loses tracking under a change in more draws than the other fails that
       check. Recovery is shown, not decided.
+      Tracking lost: the study's own rule (diverged, or IAE above 10 x the twin's of the
+      same controller and draw); each check says how many draws it left out and why.
+      (c) A constant payload over a range, with the non-adaptive SMC as well as GRNN-SMC
+      (study-payload-range: 0.5, 5, 20, 40 kg, no mid-run step; replicate design drawing
+      initial error, start and friction): per replicate and heavier mass (the unit), the
+      extra IAE over the same replicate at 0.5 kg, d = extra(GRNN-SMC) / extra(non-
+      adaptive SMC) - 1; GRNN-SMC's lower by more than `margin` (lower_by); losing
+      tracking at the heavier masses in more trials than the SMC (Fisher's exact test, p
+      < 0.05) fails.
     thresholds:
       margin:
         value: 0.05
@@ -203,6 +278,8 @@ claims:
     depends_on:
       - "the payload interpretation: a mid-run step of the tip mass is our reading; the paper mentions the payload only in Sec. 3.3 ('mass variation of the payload')"
       - "the size of the large change (40 kg, sized to matter against the mismatch the observer learns; configs/studies/payload-twins.yaml)"
+      - "the constant masses of configs/studies/payload-range.yaml (0.5-40 kg) for check (c)"
+      - "the tracking-lost rule with the twin (or the 0.5 kg replicate) as reference point (docs/sweeps.md)"
     registered: {date: "2026-12-15", commit: c3fd8752de762850edc929401223a66ae2dff6bd}
     changes:
       - date: "2026-12-18"
@@ -210,6 +287,10 @@ claims:
         reason: "checks (d)-(f) on study-payload-change added, with thresholds settle and min_share"
       - date: "2026-12-18"
         reason: "issue 21, after the first verdicts: the old rule could not fail. The +0.5 kg step is about 1/50 of the mismatch the observer learns; four of six checks were recovery times that are 0 whenever ||e|| never leaves the band, and the other two compared the error after the step with before it while GRNN's error still falls each period, so all six passed with no step at all. Now: twin runs without the change, a change sized to matter, the absolute extra IAE decisive"
+      - date: "2026-12-18"
+        reason: "issue 20 (point 2): lost tracking now the study's own rule (the twin as reference point, with the IAE multiple), and the draws left out are counted in each check"
+      - date: "2026-12-18"
+        reason: "issue 21 (point 1): a constant-payload range with the SMC as well as the GRNN (check (c), study-payload-range), so that robustness does not rest on the mid-run step interpretation alone"
   - id: observer-structure
     where: "Section 4.3 (Results), last paragraph"
     text: "Another interesting observation is that the selection of the neural net structure of the estimator can improve the accuracy of the proposed control."
@@ -223,6 +304,10 @@ claims:
       excluded and counted). When the paper structure is itself the best, that observer's
       check fails (no selection improved on it). Both observers -> reproduced, one -> partly.
       The reading "choosing GRNN over MLP" is table1-order's question, not judged here.
+      Tracking lost: the study's own rule (diverged, or IAE above 10 x the same
+      observer's mean at the paper structure), counts per observer shown; unit the
+      study's (the replicate pair, its replicate design drawing the initial error, start
+      and friction).
     thresholds:
       margin:
         value: 0.05
@@ -231,10 +316,14 @@ claims:
     depends_on:
       - "the five structures of configs/studies/observer-structure.yaml (the paper names none)"
       - "the MLP's feature scaling (sqrt_width, docs/model.md 2.5)"
+      - "the replicate design of study-observer-structure (initial error, start on the '8', friction) and its tracking-lost rule (10 x the paper structure's mean IAE)"
+      - "the best structure chosen on the same data it is tested on (no held-out replicates)"
     registered: {date: "2026-12-15", commit: c3fd8752de762850edc929401223a66ae2dff6bd}
     changes:
       - date: "2026-12-18"
         reason: "issue 21, after the first verdicts: best against worst structure is nearly a tautology (any structure change moves the IAE) and the 10 s runs ranked early learning only; now the best against the paper scenario's structure, over the full 50 s, with a margin instead of a Holm p-value"
+      - date: "2026-12-18"
+        reason: "issue 20 (points 1, 2): the study's own tracking-lost rule with its reference multiple, and the replicate pair made legitimate by the study's new replicate design (noise-only replicates before)"
   - id: chattering-high-frequency
     where: "Abstract; Section 1 (Introduction)"
     text: "Using this characteristic, the transition between states is smoother, with similar accuracy to $\\tanh(\\cdot)$."
@@ -246,6 +335,9 @@ claims:
       [t_step, t_step + `window`] s. Unit: the condition. For each window and each other
       saturation (tanh, sat): sin(atan)'s total variation is lower by more than `margin`
       (lower_by on d = TV(sin_atan) / TV(other) - 1 over the conditions). Four checks.
+      Tracking lost: the study's own rule (diverged, or IAE above 10 x the same
+      saturation's at b2 = 5, same initial error); each check says how many conditions
+      it left out.
     thresholds:
       window:
         value: 1.0
@@ -258,10 +350,13 @@ claims:
     depends_on:
       - "total variation of u as the measure of 'smoother' (docs/model.md 1)"
       - "equal gains for the three saturations; the +10 kg step and the initial errors of configs/studies/smoothness.yaml"
+      - "the tracking-lost rule of study-smoothness (10 x the same saturation's IAE at b2 = 5)"
     registered: {date: "2026-12-15", commit: c3fd8752de762850edc929401223a66ae2dff6bd}
     changes:
       - date: "2026-12-18"
         reason: "issue 21, after the first verdicts: the old rule quoted the 'about 10 %' sentence (that is the claim 'chattering') while testing 'smoother'; it had no margin and flipped with the lost-tracking trials (p < 1e-23 for an effect under 1 %). Over a tracking run the three saturations share xi sign(r) and unit slope at 0, so the whole-run total variation cannot tell them apart; now the quoted 'smoother' sentence, measured in the initial transient and after a step, at the condition level, with a margin"
+      - date: "2026-12-18"
+        reason: "issue 20 (point 2): lost tracking now the study's own rule with its reference multiple (it was status only), and each check counts the conditions it left out"
   - id: alternative-saturation
     where: "Section 5 (Conclusions)"
     text: "in the third case, it has an average error and can be used as an alternative of $\\text{tanh}(\\cdot)$ or $\\text{sat}(\\cdot)$ function as saturated control."
@@ -274,6 +369,8 @@ claims:
       listed with their counts. (c) Lost tracking: sin(atan) lost tracking in no more trials
       than tanh nor than sat (the counts, with Fisher's exact test shown); an alternative that
       loses the arm more often is not one; undecided when no trial of any lost tracking.
+      The tracking-lost rule is the study's own (diverged, or IAE above 10 x the same
+      saturation's mean at b2 = 5, payload 0.5 kg), counts per saturation shown.
     thresholds:
       margin:
         value: 0.10
@@ -282,10 +379,13 @@ claims:
     depends_on:
       - "equal gains for the three saturations, over the b2 grid of study-saturations"
       - "the tracking-lost rule (scararepro.core.exclusion: diverged, or IAE above 10 x the reference)"
+      - "the replicate design of study-saturations (initial error, start on the '8', friction ranges)"
     registered: {date: "2026-12-15", commit: c3fd8752de762850edc929401223a66ae2dff6bd}
     changes:
       - date: "2026-12-18"
         reason: "issue 21 / issue 20, after the first verdicts: the TOST ran over 382 noise-only replicate pairs (pseudo-replication) and dropped the pairs that lost tracking; now the condition is the unit, lost tracking is counted as its own check, and the margin is the paper's own (10 %) rather than 5 %"
+      - date: "2026-12-18"
+        reason: "issue 20 (point 2): check (c) and the exclusions counted only divergence and non-finite IAE; now the study's own rule with its reference multiple, as the study's tables"
   - id: weight-drift
     where: "Section 1 (Introduction)"
     text: "Also, this bounded function can prevent neural parameters from drifting due to control errors from values outside the saturation's maximum value. These problems sometimes are occasioned by communication errors between the robot's control unit and the PC. Being this last consideration the main novelty of this work."
@@ -299,6 +399,11 @@ claims:
       bounded signal loses tracking (diverges) in fewer trials than the unbounded one: fewer
       passes, more or as many fails, none in either is undecided (no drift to prevent).
       The communication-faults study's divergence counts per saturation are shown.
+      Tracking lost: the study's own rule (diverged, or IAE above 10 x the fault-free
+      trial's, rate 0, of the same signal and target); the fault-free rows are the
+      reference, not the claim's data (checks (a), (b) use the faulty rates only). Unit:
+      the study's (the replicate pair: its replicate design draws the initial error,
+      start and friction besides the fault times).
     thresholds:
       margin:
         value: 0.10
@@ -307,7 +412,12 @@ claims:
     depends_on:
       - "the fault model: stale measurements or held commands for 20 samples (docs/model.md 2.7)"
       - "the unbounded adaptation signal b2 r as the control (controller.adaptation_signal: linear, docs/model.md 2.2)"
+      - "the replicate design of study-weight-drift and its fault-free reference point (rate 0) for the tracking-lost rule"
+      - "sin(atan) as the saturation of the bounded signal (the paper's proposal); sat and tanh are in study-communication-faults, shown"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
+    changes:
+      - date: "2026-12-18"
+        reason: "issue 20 (points 1, 2): study-weight-drift gained a fault-free rate 0 as the reference point of the one tracking-lost rule, and a replicate design; (b) now counts trials lost under that rule, on the faulty rates only"
   - id: mismatch-estimation
     where: "Section 1 (Introduction)"
     text: "This observation technique can obtain good estimations of the dynamical differences to reduce the control error."
@@ -335,6 +445,7 @@ claims:
     depends_on:
       - "delta as the rigid plant's acceleration mismatch at the sampled state and command (docs/model.md 2.1); the hardware options' dynamics are not in it"
       - "where delta_hat enters the law (u = ... - M^ delta_hat, docs/model.md 2.1)"
+      - "Experiment 1's paper scenario (payload step at 25 s, friction 1.2 / 1.5 x nominal) as the mismatch to estimate"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
   - id: initial-error-maximum
     where: "Section 4.3 (Results), Figure 10"
@@ -346,6 +457,8 @@ claims:
       more than `margin` (passes), smaller by more than `margin` (fails), or within the margin
       (undecided: no distinct maximum). Experiment 2 as configured starts with an error, which
       makes the claim true by construction: its numbers are shown, not decided.
+      A run that lost tracking (the study's rule: diverged or IAE not finite; no swept
+      axis, so no reference point) fails its check.
     thresholds:
       initial_time:
         value: 5.0
@@ -358,7 +471,11 @@ claims:
     depends_on:
       - "'the initial time' read as the first 5 s"
       - "the observer starting from zero weights (docs/model.md 2.4)"
+      - "Experiment 2's gains and saturations (three trials, one each)"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
+    changes:
+      - date: "2026-12-18"
+        reason: "issue 20 (point 2): lost tracking by the study's stated rule instead of status ok alone (the same here: the study has no reference point; said in the rule)"
   - id: error-distributions
     where: "Sections 4.2 and 4.3 (Results), Figures 8 and 13"
     text: "Figure 8 presents the distribution of the errors obtained along with the experiment."
@@ -385,6 +502,7 @@ claims:
     depends_on:
       - "our reading of Figs. 8 and 13 as the tables' statements; the paper states no claim on them"
       - "the 95th percentile of ||e|| per period as the width of the distribution"
+      - "one run per controller / saturation (Experiments 1 and 2), the unit being its periods"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
   - id: low-pass-filter
     where: "Section 4.2 (Results), Figure 7"
@@ -398,6 +516,8 @@ claims:
       (relative) at an IAE at most `iae_cost` above the unfiltered run's; fails otherwise;
       undecided when the unfiltered chattering index is below `chatter_floor` (nothing to
       reduce).
+      Tracking lost: the study's own rule (diverged, or IAE above 10 x the unfiltered
+      run's); a lost cut-off counts as not lowering it.
     thresholds:
       chatter_margin:
         value: 0.2
@@ -414,4 +534,8 @@ claims:
     depends_on:
       - "the low-pass filter as the drive's first-order lag (plant.actuator.bandwidth); the paper gives no filter"
       - "our chattering index (docs/model.md 1)"
+      - "the cut-offs 100, 50, 20 Hz of configs/studies/low-pass.yaml and the tracking-lost rule with the unfiltered run as reference"
     registered: {date: "2026-12-18", commit: 491ca203ce92a6c27132773bca03e1492810f86c}
+    changes:
+      - date: "2026-12-18"
+        reason: "issue 20 (point 2): lost tracking now the study's own rule with the unfiltered run as reference point (status only before)"
