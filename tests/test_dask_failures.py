@@ -53,8 +53,9 @@ SPEC = {"grid": {"saturation.kind": ["tanh", "sat"]}, "replicates": 4, "store_se
 DEFAULTS = {"timing": {"T": 0.3, "Ts": 0.001}, "plant": {"noise": {"q_std": 1e-4}}}
 N_TRIALS = 8
 NAME = "tiny-sweep"
-#: --dask-timeout of these sweeps [s]
-TIMEOUT_S = 2.0
+#: --dask-timeout of these sweeps [s]: 2 s was too short for a scheduler on a 2-core machine
+#: at load 7-10 (it missed its answer before the test broke anything)
+TIMEOUT_S = 5.0
 #: [s] a Python process's start (imports) and exit on a loaded 2-core machine (~15 s measured
 #: at load 15 on 2 cores, ~2 s idle); the bounds below are the documented wait plus this
 SLACK_S = 30.0
