@@ -54,6 +54,23 @@ def iae(t: np.ndarray, e: np.ndarray) -> float:
     return _trapz(np.abs(e).sum(axis=1), t)
 
 
+def running_iae(t: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """``int_0^t (|e_1| + |e_2|) dt'`` at every sample ``t_k`` (eq. 48 up to ``t_k``).
+
+    The cumulative trapezoidal sum of :func:`iae`'s integrand, so its last value is
+    :func:`iae` (to round-off) and its first is 0; the figures' running IAE ratio.
+
+    >>> t = np.linspace(0.0, 2.0, 201); e = np.stack([np.ones_like(t), -np.ones_like(t)], 1)
+    >>> r = running_iae(t, e); float(r[0]), round(float(r[100]), 12), round(float(r[-1]), 12)
+    (0.0, 2.0, 4.0)
+    """
+    y = np.abs(e).sum(axis=1)
+    out = np.zeros(len(t))
+    if len(t) > 1:
+        out[1:] = np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(t))
+    return out
+
+
 def itae(t: np.ndarray, e: np.ndarray) -> float:
     """``int_0^T t (|e_1| + |e_2|) dt`` (eq. 48)."""
     return _trapz(t * np.abs(e).sum(axis=1), t)
@@ -93,6 +110,20 @@ def moving_average(x: np.ndarray, window: int) -> np.ndarray:
     lo, hi = k - half, k + half + 1
     out[k] = (c[hi] - c[lo]) / (hi - lo)[:, None]
     return out
+
+
+def chatter_window_empty(t: np.ndarray, chatter_skip: float) -> bool:
+    """Whether the chattering window ``t >= t_0 + chatter_skip`` holds a single sample of
+    several (``T = chatter_skip``: only the last one). There the centred average is the
+    sample itself and the index would be round-off, so :func:`compute` gives NaN. (A skip
+    longer than the trial keeps every sample instead.)
+
+    >>> t = np.linspace(0.0, 1.0, 11)
+    >>> chatter_window_empty(t, 1.0), chatter_window_empty(t, 0.9), chatter_window_empty(t, 5.0)
+    (True, False, False)
+    """
+    t = np.asarray(t, dtype=float)
+    return len(t) > 1 and int(np.count_nonzero(t >= t[0] + chatter_skip)) == 1
 
 
 def compute(
@@ -150,6 +181,7 @@ def compute(
     keep = t >= t[0] + chatter_skip
     if not np.any(keep):
         keep = np.ones_like(t, dtype=bool)
+    empty_window = chatter_window_empty(t, chatter_skip)
     for j in range(e.shape[1]):  # per joint: 2 on the SR-800, n on a described arm
         i = j + 1
         out[f"IAE_{i}"] = _trapz(abs_e[:, j], t)
@@ -161,7 +193,9 @@ def compute(
         out[f"tv_u{i}_per_s"] = float(np.abs(np.diff(u[:, j])).sum() / dur) if dur > 0 else 0.0
         umax = out[f"u{i}_max_abs"]
         amp = float(np.percentile(np.abs(hf[keep, j]), 99.0))
-        out[f"chatter_pct_u{i}"] = 100.0 * amp / umax if umax else 0.0
+        out[f"chatter_pct_u{i}"] = (
+            float("nan") if empty_window else (100.0 * amp / umax if umax else 0.0)
+        )
     for name, entry in METRICS.items():  # the added metrics (docs/extending.md)
         if name in out:
             raise ValueError(f"metric {name!r} (registered) would replace a built-in metric")
