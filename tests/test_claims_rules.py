@@ -694,8 +694,10 @@ def drift_study(bounded: list[float], unbounded: list[float], lost_b=0, lost_u=0
 
 def test_weight_drift_each_verdict():
     u = [10.0, 12.0, 11.0, 13.0, 10.5, 12.5]
+    u12 = u * 2
     cases = (
-        (drift_study([x * 0.5 for x in u], u, lost_u=2), R),
+        (drift_study([x * 0.5 for x in u12], u12, lost_u=6), R),  # 0/12 against 6/12
+        (drift_study([x * 0.5 for x in u], u, lost_u=2), P),  # 0/6 against 2/6: by chance
         (drift_study(u, u, lost_b=1, lost_u=1), N),
         (drift_study([5.0, 20.0, 6.0, 19.0, 5.5, 20.5], u), INC),  # noisy, nothing diverged
         (drift_study([x * 0.5 for x in u], u), P),  # smaller weights, no divergence to prevent

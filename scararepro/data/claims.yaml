@@ -396,8 +396,9 @@ claims:
       fault times and the noise), paired on seed within each condition. (a) The peak weight
       norm (w_norm_a_max + w_norm_b_max) of the bounded signal is lower than the unbounded
       one's by more than `margin` (lower_by over the pairs where both kept tracking). (b) The
-      bounded signal loses tracking (diverges) in fewer trials than the unbounded one: fewer
-      passes, more or as many fails, none in either is undecided (no drift to prevent).
+      bounded signal loses tracking in fewer trials than the unbounded one: fewer beyond
+      chance (Fisher's exact test, p < 0.05) passes, more or as many fails, fewer by chance
+      alone is undecided, and none in either is undecided (no drift to prevent).
       The communication-faults study's divergence counts per saturation are shown.
       Tracking lost: the study's own rule (diverged, or IAE above 10 x the fault-free
       trial's, rate 0, of the same signal and target); the fault-free rows are the
@@ -418,6 +419,8 @@ claims:
     changes:
       - date: "2026-12-18"
         reason: "issue 20 (points 1, 2): study-weight-drift gained a fault-free rate 0 as the reference point of the one tracking-lost rule, and a replicate design; (b) now counts trials lost under that rule, on the faulty rates only"
+      - date: "2026-12-18"
+        reason: "issue 20 (point 4: no directional rule without an effect size): (b) passed on any smaller count, e.g. 9/20 against 10/20 (Fisher p = 1) on the full reproduction; now fewer must be beyond chance (p < 0.05), fewer by chance alone is undecided"
   - id: mismatch-estimation
     where: "Section 1 (Introduction)"
     text: "This observation technique can obtain good estimations of the dynamical differences to reduce the control error."

@@ -1097,11 +1097,20 @@ def rule_weight_drift(th: Th, inp: ClaimInputs) -> Outcome:
     nu = int(lost[(df[factor] == "linear").to_numpy()].sum())
     tb, tu = int((df[factor] == "saturation").sum()), int((df[factor] == "linear").sum())
     ct = count_test(nb, tb, nu, tu)
-    ok2: bool | None = None if nb == nu == 0 else nb < nu
+    # passes when fewer beyond chance (Fisher, p < alpha); fails when not fewer at all;
+    # undecided when fewer by chance alone, or when none lost tracking (no drift to prevent)
+    ok2: bool | None
+    if nb == nu == 0:
+        ok2, why = None, "; none lost tracking: no drift to prevent"
+    elif nb >= nu:
+        ok2, why = False, ""
+    elif ct.p < EQUIVALENCE_ALPHA:
+        ok2, why = True, ""
+    else:
+        ok2, why = None, f"; fewer, but not beyond chance (p >= {EQUIVALENCE_ALPHA:g})"
     out.add(
         f"(b) lost tracking under faults (unit: the trial): bounded {nb}/{tb}, unbounded {nu}/{tu} "
-        f"(Fisher p = {ct.p:.3g}): bounded fewer -> {_state(ok2)}"
-        + ("; none diverged: no drift to prevent" if ok2 is None else ""),
+        f"(Fisher p = {ct.p:.3g}): bounded fewer{why} -> {_state(ok2)}",
         ok2,
     )
     cf = inp.study("study-communication-faults")
