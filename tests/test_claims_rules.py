@@ -183,10 +183,10 @@ def test_table1_uses_the_studys_lost_rule_with_the_reference_multiple():
     assert v.verdict == R, [c.text for c in v.checks]
     first = v.checks[0].text
     assert "n = 11" in first and "1 excluded" in first and "tracking lost" in first
-    nums = dict(v.numbers)
-    line = nums["study-controllers: trials that lost tracking, per variant"]
-    assert line.startswith("grnn_smc 1/12, mlp_smc 0/12, nonadaptive_smc 0/12")
-    assert "10 times the mean IAE" in line
+    ((key, line),) = [(k, x) for k, x in v.numbers if "trials that lost tracking" in k]
+    assert key.startswith("study-controllers: trials that lost tracking, per variant (")
+    assert line == "grnn_smc 1/12, mlp_smc 0/12, nonadaptive_smc 0/12"
+    assert "10 times the mean IAE" in key
     # the old rule (divergence and non-finite IAE only) kept the trial: the check is undecided
     old = Study(st.name, st.table, st.swept, spec=spec(design=True, reps=12))
     v_old = verdict("table1-order", ClaimInputs(studies={"study-controllers": old}))

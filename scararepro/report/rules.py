@@ -116,8 +116,10 @@ def lost_line(out: Outcome, st: Study, df: Any, by: str = "variant") -> None:
         f"{c.group[0]} {c.lost}/{c.trials}" + (f" ({c.diverged} diverged)" if c.diverged else "")
         for c in counts
     )
-    out.num(f"{st.name}: trials that lost tracking, per {by.rsplit('.', 1)[-1]}",
-            f"{text}. {_rule_of(st)}")  # fmt: skip
+    # the rule goes in the key (a text cell that wraps), the counts in the value (a number
+    # cell that does not: a sentence there widened the PDF's table past the page)
+    out.num(f"{st.name}: trials that lost tracking, per {by.rsplit('.', 1)[-1]} "
+            f"({_rule_of(st)})", text)  # fmt: skip
 
 
 def run_lost(st: Study) -> dict[str, bool]:
@@ -145,7 +147,7 @@ def run_lost_line(out: Outcome, st: Study, by: Callable[[Run], str]) -> dict[str
         groups.setdefault(by(r), []).append(lost[r.name])
     if groups:
         text = ", ".join(f"{k} {sum(v)}/{len(v)}" for k, v in sorted(groups.items()))
-        out.num(f"{st.name}: trials that lost tracking", f"{text}. {_rule_of(st)}")
+        out.num(f"{st.name}: trials that lost tracking ({_rule_of(st)})", text)
     return lost
 
 
