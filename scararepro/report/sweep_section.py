@@ -591,7 +591,7 @@ def _weight_drift(df: pd.DataFrame, labels: Sequence[str], swept: Sequence[str],
     keys = [*labels, *[k for k in swept if k.startswith("faults.") and k not in labels]]
     d = df.assign(__lost__=lost)
     rows = []
-    for lab, g in d.groupby(keys, sort=True):
+    for lab, g in d.groupby(keys, sort=False):  # the study's order
         ok = g[(g["status"] == "ok") & ~g["__lost__"]]
         rows.append([
             _label(lab), str(len(g)), str(int(g["__lost__"].sum())),
@@ -625,6 +625,12 @@ def render(runs_dir: Path, fig_dir: Path) -> str:
     with matplotlib.rc_context(RC):  # type: ignore[arg-type]
         for d, man, df in sweeps:
             name = str(man.get("experiment", d.name))
+            if ((man.get("sweep") or {}).get("spec") or {}).get("design"):
+                out.append(
+                    f"<h3>{_e(name)}</h3><p>A design over the paper's unknowns: its analysis "
+                    'is the section <a href="#unknowns">Where each verdict holds</a>.</p>'
+                )
+                continue
             sid = f"sweep-{_slug(name)}"
             swept = _swept(man, df)
             spec = sweep_spec(man, df)

@@ -139,7 +139,9 @@ def summary_rows(df: Any, spec: SweepSpec, lost: np.ndarray | None = None,
                  keys: Sequence[str] | None = None) -> list[SummaryRow]:  # fmt: skip
     """Per group of ``keys`` (default :func:`group_keys`): counts
     (:func:`scararepro.core.exclusion.lost_counts`), and the mean IAE of the kept trials
-    with its bootstrap interval and the median."""
+    with its bootstrap interval and the median. Groups come in the order the study lists
+    them (first appearance in the table, which is in trial order), not sorted as strings
+    (``elastic K 300`` before ``elastic K 1000``)."""
     mask = lost_mask(df, spec) if lost is None else np.asarray(lost, dtype=bool)
     keys = list(keys) if keys is not None else group_keys(spec, df)
     counts = lost_counts(df, keys, mask)
@@ -154,7 +156,9 @@ def summary_rows(df: Any, spec: SweepSpec, lost: np.ndarray | None = None,
                 median=float(np.median(v)) if v.size else float("nan"),
             )
         )  # fmt: skip
-    return out
+    # the sorted groups, put in the order of their first row (NaN keys included)
+    first = dict.fromkeys(d.groupby(keys, sort=True, dropna=False).ngroup().tolist())
+    return [out[i] for i in first]
 
 
 def fmt(x: float, digits: int = 4) -> str:
