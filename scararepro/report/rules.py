@@ -116,8 +116,10 @@ def lost_line(out: Outcome, st: Study, df: Any, by: str = "variant") -> None:
         f"{c.group[0]} {c.lost}/{c.trials}" + (f" ({c.diverged} diverged)" if c.diverged else "")
         for c in counts
     )
-    out.num(f"{st.name}: trials that lost tracking, per {by.rsplit('.', 1)[-1]}",
-            f"{text}. {_rule_of(st)}")  # fmt: skip
+    # the rule goes in the key (a text cell that wraps), the counts in the value (a number
+    # cell that does not: a sentence there widened the PDF's table past the page)
+    out.num(f"{st.name}: trials that lost tracking, per {by.rsplit('.', 1)[-1]} "
+            f"({_rule_of(st)})", text)  # fmt: skip
 
 
 def run_lost(st: Study) -> dict[str, bool]:
@@ -145,7 +147,7 @@ def run_lost_line(out: Outcome, st: Study, by: Callable[[Run], str]) -> dict[str
         groups.setdefault(by(r), []).append(lost[r.name])
     if groups:
         text = ", ".join(f"{k} {sum(v)}/{len(v)}" for k, v in sorted(groups.items()))
-        out.num(f"{st.name}: trials that lost tracking", f"{text}. {_rule_of(st)}")
+        out.num(f"{st.name}: trials that lost tracking ({_rule_of(st)})", text)
     return lost
 
 
@@ -1097,11 +1099,20 @@ def rule_weight_drift(th: Th, inp: ClaimInputs) -> Outcome:
     nu = int(lost[(df[factor] == "linear").to_numpy()].sum())
     tb, tu = int((df[factor] == "saturation").sum()), int((df[factor] == "linear").sum())
     ct = count_test(nb, tb, nu, tu)
-    ok2: bool | None = None if nb == nu == 0 else nb < nu
+    # passes when fewer beyond chance (Fisher, p < alpha); fails when not fewer at all;
+    # undecided when fewer by chance alone, or when none lost tracking (no drift to prevent)
+    ok2: bool | None
+    if nb == nu == 0:
+        ok2, why = None, "; none lost tracking: no drift to prevent"
+    elif nb >= nu:
+        ok2, why = False, ""
+    elif ct.p < EQUIVALENCE_ALPHA:
+        ok2, why = True, ""
+    else:
+        ok2, why = None, f"; fewer, but not beyond chance (p >= {EQUIVALENCE_ALPHA:g})"
     out.add(
         f"(b) lost tracking under faults (unit: the trial): bounded {nb}/{tb}, unbounded {nu}/{tu} "
-        f"(Fisher p = {ct.p:.3g}): bounded fewer -> {_state(ok2)}"
-        + ("; none diverged: no drift to prevent" if ok2 is None else ""),
+        f"(Fisher p = {ct.p:.3g}): bounded fewer{why} -> {_state(ok2)}",
         ok2,
     )
     cf = inp.study("study-communication-faults")
