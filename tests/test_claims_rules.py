@@ -183,10 +183,10 @@ def test_table1_uses_the_studys_lost_rule_with_the_reference_multiple():
     assert v.verdict == R, [c.text for c in v.checks]
     first = v.checks[0].text
     assert "n = 11" in first and "1 excluded" in first and "tracking lost" in first
-    nums = dict(v.numbers)
-    line = nums["study-controllers: trials that lost tracking, per variant"]
-    assert line.startswith("grnn_smc 1/12, mlp_smc 0/12, nonadaptive_smc 0/12")
-    assert "10 times the mean IAE" in line
+    ((key, line),) = [(k, x) for k, x in v.numbers if "trials that lost tracking" in k]
+    assert key.startswith("study-controllers: trials that lost tracking, per variant (")
+    assert line == "grnn_smc 1/12, mlp_smc 0/12, nonadaptive_smc 0/12"
+    assert "10 times the mean IAE" in key
     # the old rule (divergence and non-finite IAE only) kept the trial: the check is undecided
     old = Study(st.name, st.table, st.swept, spec=spec(design=True, reps=12))
     v_old = verdict("table1-order", ClaimInputs(studies={"study-controllers": old}))
@@ -694,8 +694,10 @@ def drift_study(bounded: list[float], unbounded: list[float], lost_b=0, lost_u=0
 
 def test_weight_drift_each_verdict():
     u = [10.0, 12.0, 11.0, 13.0, 10.5, 12.5]
+    u12 = u * 2
     cases = (
-        (drift_study([x * 0.5 for x in u], u, lost_u=2), R),
+        (drift_study([x * 0.5 for x in u12], u12, lost_u=6), R),  # 0/12 against 6/12
+        (drift_study([x * 0.5 for x in u], u, lost_u=2), P),  # 0/6 against 2/6: by chance
         (drift_study(u, u, lost_b=1, lost_u=1), N),
         (drift_study([5.0, 20.0, 6.0, 19.0, 5.5, 20.5], u), INC),  # noisy, nothing diverged
         (drift_study([x * 0.5 for x in u], u), P),  # smaller weights, no divergence to prevent

@@ -642,10 +642,10 @@ def test_mujoco_model_for_equals_set_params():
 
 @needs_mujoco
 def test_mujoco_plant_runs_compiled_from_the_disk_cache_in_fresh_processes():
-    """``_run`` stays cached with the MuJoCo branch: mj_step's address is an argument read
-    at each call, not a constant of the compiled code. Two fresh processes run a MuJoCo and
-    an analytic trial; the second loads the kernel from the cache (no miss, one signature)
-    and both give the same bits."""
+    """``kernel.run_trial`` stays cached with the MuJoCo branch: mj_step's address is an
+    argument read at each call, not a constant of the compiled code. Two fresh processes run
+    a MuJoCo and an analytic trial; the second loads the kernel from the cache (no miss, one
+    signature) and both give the same bits."""
     code = (
         "import sys; sys.path.insert(0, 'tests')\n"
         "from conftest import make_trial\n"
@@ -656,9 +656,9 @@ def test_mujoco_plant_runs_compiled_from_the_disk_cache_in_fresh_processes():
         " 'friction': {'coulomb_width': 0.0}}, controller={'kind': 'grnn'})\n"
         "    r = engine.simulate(cfg)\n"
         "    out.append(float(r.q[-1, 0]).hex())\n"
-        "st = engine._run.stats\n"
+        "st = engine.run_trial.stats\n"
         "print(sum(st.cache_misses.values()), sum(st.cache_hits.values()),"
-        " len(engine._run.signatures), *out)\n"
+        " len(engine.run_trial.signatures), *out)\n"
     )
     runs = [
         subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
@@ -691,3 +691,36 @@ def test_analytic_engine_runs_without_mujoco():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["ok", "None"], out.stderr
+
+
+# ------------------------------------------------------------------ the kernel's shape
+def test_supported_keys_are_derived_from_the_kernel_groups():
+    """``engine.KNOWN_KEYS`` is the union of the keys the groups of kernel_groups read: every
+    parameter group of a ``Trial`` declares its keys, and a key whose group stops reading it
+    becomes one the kernel refuses off its default."""
+    from typing import get_type_hints
+
+    from scararepro.core import kernel_groups as kg
+
+    assert engine.KNOWN_KEYS == kg.known_keys()
+    groups = set(get_type_hints(kg.Trial).values()) - {kg.Network}  # read via the registry
+    assert groups == set(kg.GROUP_KEYS), groups ^ set(kg.GROUP_KEYS)
+    without_faults = kg.known_keys() - set(kg.GROUP_KEYS[kg.Faults])
+    unknown = {".".join(p) for p in engine._unknown_paths(without_faults)}
+    assert {"faults.rate", "faults.target"} <= unknown
+
+
+def test_no_kernel_function_is_over_80_lines():
+    """Issue 23: the compiled loop in named stages, none over ~80 lines."""
+    import ast
+    import inspect
+
+    from scararepro.core import kernel
+
+    tree = ast.parse(inspect.getsource(kernel))
+    lengths = {
+        f.name: f.end_lineno - f.lineno + 1 for f in tree.body if isinstance(f, ast.FunctionDef)
+    }
+    assert "run_trial" in lengths and len(lengths) > 20
+    assert max(lengths.values()) <= 80, sorted(lengths.items(), key=lambda kv: -kv[1])[:3]
+    assert not hasattr(engine, "_run")

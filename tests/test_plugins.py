@@ -113,11 +113,20 @@ def _check_oracles(out: Path) -> dict[str, dict]:
     return got
 
 
-def _check_engines(folder: Path, pythonpath: Path | None) -> None:
+def _check_engines(folder: Path, pythonpath: Path | None, every: bool = True) -> None:
     """reference, auto and numba on the toys; the compiled saturation agrees with the
-    reference to the engine contract (1e-12 relative IAE)."""
+    reference to the engine contract (1e-12 relative IAE). ``every=False``: ``auto`` (numba
+    where it can, the reference loop elsewhere) and the ``numba`` refusal only."""
     cfg = folder / "toys.yaml"
     runs = {}
+    if not every:
+        out = folder / "runs-auto"
+        res = _scararepro(["run", cfg, "--out", out, "--engine", "auto"], folder, pythonpath)
+        assert res.returncode == 0, res.stderr
+        auto = _check_oracles(out)
+        assert [auto[n]["engine"] for n in NAMES] == ["numba", "reference", "reference", "numba"]
+        _check_refused(folder, pythonpath)
+        return
     for engine in ("reference", "auto"):
         out = folder / f"runs-{engine}"
         res = _scararepro(["run", cfg, "--out", out, "--engine", engine], folder, pythonpath)
@@ -138,6 +147,12 @@ def _check_engines(folder: Path, pythonpath: Path | None) -> None:
     for n in ("sat", "trj"):
         m, _ = _trial(out, n)
         assert m["engine"] == "numba" and m["IAE"] == auto[n]["IAE"]
+    _check_refused(folder, pythonpath)
+
+
+def _check_refused(folder: Path, pythonpath: Path | None) -> None:
+    """``--engine numba`` on trials it cannot run: one line, exit 2, nothing written."""
+    cfg = folder / "toys.yaml"
     res = _scararepro(["run", cfg, "--out", folder / "runs-refused", "--engine", "numba"], folder,
                       pythonpath)  # fmt: skip
     assert res.returncode == 2 and "Traceback" not in res.stderr
@@ -184,13 +199,13 @@ def _install(site: Path, source: str) -> None:
     (info / "top_level.txt").write_text("scararepro_toys\n", encoding="utf-8")
 
 
-def test_the_docs_example_plugin_as_an_installed_entry_point_runs_on_every_engine(tmp_path):
+def test_the_docs_example_plugin_as_an_installed_entry_point_runs_with_engine_auto(tmp_path):
     site = tmp_path / "site"
     _install(site, doc_plugin())
     work = tmp_path / "work"
     work.mkdir()
     _experiment(work, named=False)
-    _check_engines(work, site)
+    _check_engines(work, site, every=False)  # the engines' agreement: the test above
     man = json.loads((work / "runs-auto" / "toys" / "manifest.json").read_text())
     (rec,) = man["plugins"]
     assert (rec["source"], rec["name"], rec["distribution"], rec["version"]) == (
@@ -423,3 +438,46 @@ def test_the_docs_file_counts_are_what_the_example_needs(tmp_path, clean_plugins
     plugin = plugins.load("./my_plugin.py", tmp_path, lambda k: ControllerConfig(kind=k))
     added = sorted(item.split(":")[0] for item in plugin.registered)
     assert added == sorted(ONE_FILE_ROWS.values())
+
+
+def test_a_plugin_effect_on_a_described_arm_runs_on_the_reference_loop(tmp_path, clean_plugins):
+    """The n-joint compiled loop declines ``plant.effects`` as the SR-800's does; ``auto``
+    then runs the reference loop, which applies the effect on every joint (the Panda's 7)."""
+    pytest.importorskip("pinocchio")
+    pytest.importorskip("mujoco")
+    from scararepro.core import loop
+
+    (tmp_path / "my_plugin.py").write_text(doc_plugin(), encoding="utf-8")
+    text = (ROOT / "configs" / "examples" / "panda.yaml").read_text(encoding="utf-8")
+    cfg_file = tmp_path / "panda.yaml"
+    cfg_file.write_text(f"plugins: [{tmp_path / 'my_plugin.py'}]\n" + text, encoding="utf-8")
+    exp = load_experiment(cfg_file)
+    cfg = exp.trials[0]
+    eff = {"effects": [{"kind": "encoder_offset", "options": {"offset": 0.003}}]}
+    plant = type(cfg.plant).model_validate({**cfg.plant.model_dump(), **eff})
+    cfg = cfg.model_copy(
+        update={"plant": plant, "timing": cfg.timing.model_copy(update={"T": 0.03})}
+    )
+    assert "plant.effects" in (loop.unsupported_reason(cfg) or "")
+    res, used = loop.run(cfg, "auto")
+    assert used == "reference" and res.status == "ok" and res.e.shape[1] == 7
+    np.testing.assert_allclose(res.e - (res.q - res.q_ref), 0.003, rtol=0, atol=1e-14)
+
+
+def test_engine_numba_pre_run_check_asks_the_loop_that_would_run(tmp_path, cli, clean_plugins):
+    """``--engine numba --dry-run`` passes a described arm (the n-joint kernel runs it) and
+    the SR-800's paper trials, and refuses a trial with a plugin's effect, in one line."""
+    pytest.importorskip("pinocchio")
+    pytest.importorskip("mujoco")
+    for name in ("examples/panda.yaml", "paper/exp1-controllers.yaml"):
+        res = cli("run", ROOT / "configs" / name, "--engine", "numba", "--dry-run",
+                  "--out", tmp_path / "runs")  # fmt: skip
+        assert res.exit_code == 0, res.stderr
+    (tmp_path / "my_plugin.py").write_text(doc_plugin(), encoding="utf-8")
+    cfg = _experiment(tmp_path, named=True)
+    res = cli("run", cfg, "--engine", "numba", "--dry-run", "-k", "fx", "--out", tmp_path / "r")
+    assert res.exit_code == 2
+    assert res.stderr.strip() == (
+        f"error: {cfg}: trial 'fx': --engine numba: hardware effect 'encoder_offset' "
+        "(plant.effects) is not compiled (--engine auto runs it on the reference loop)"
+    )

@@ -95,12 +95,17 @@ def analyse(df: pd.DataFrame) -> list[Point]:
         g = df[df["notes"] == label]
         lost = {s: int(g.loc[g["saturation"] == s, "__lost__"].sum()) for s in SATS}
         wide = g[g["status"] == "ok"].pivot_table(
-            index="seed", columns="saturation", values=["IAE", *CHATTER], aggfunc="first"
+            index="seed",
+            columns="saturation",
+            values=["IAE", *CHATTER],
+            aggfunc="first",
+            dropna=False,
         )
+        iae_cols = [("IAE", s) for s in SATS if ("IAE", s) in wide.columns]
+        # a seed counts if its IAE is stored for every saturation; a chattering index may be
+        # n/a (an empty window) without dropping the seed's IAE ratios
+        wide = wide.dropna(axis=0, how="any", subset=iae_cols) if len(wide) else wide
         have = len(wide) and all(("IAE", s) in wide.columns for s in SATS)
-        if have:  # pairs: seeds with every saturation's IAE (chattering may be NaN: n/a)
-            wide = wide.dropna(axis=0, how="any", subset=[("IAE", s) for s in SATS])
-            have = len(wide) > 0
         if have:
             base = wide[("IAE", "sin_atan")].to_numpy(float)
             rs = mean_ci(wide[("IAE", "sat")].to_numpy(float) / base)
