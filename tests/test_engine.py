@@ -724,3 +724,16 @@ def test_no_kernel_function_is_over_80_lines():
     assert "run_trial" in lengths and len(lengths) > 20
     assert max(lengths.values()) <= 80, sorted(lengths.items(), key=lambda kv: -kv[1])[:3]
     assert not hasattr(engine, "_run")
+
+
+def test_kernel_arm_row_has_exactly_the_arm_parameters():
+    """kernel_groups.ArmRow repeats model.ArmParams' fields for numba (a NamedTuple of
+    floats): the two must name the same fields in the same order, or a parameter added to
+    the model would be silently missing from the compiled plant (engine.py builds the row
+    by name from ``ARM_FIELDS``)."""
+    from dataclasses import fields
+
+    from scararepro.core.kernel_groups import ArmRow
+    from scararepro.core.model import ArmParams
+
+    assert ArmRow._fields == tuple(f.name for f in fields(ArmParams))
